@@ -1,0 +1,445 @@
+"""The CPG against independent references: analytic solutions and an RK4 integrator written here."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cpg_env import CPG
+from cpg_env.cpg import phase_shifts_for
+
+
+def doc_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The document's B (n, n-1) and the tridiagonal pattern B B^T, written out by hand."""
+    B = np.zeros((n, n - 1))
+    for i in range(n - 1):
+        B[i, i] = 1.0
+        B[i + 1, i] = -1.0
+    L = np.zeros((n, n))
+    for i in range(n):
+        L[i, i] = 2.0 if 0 < i < n - 1 else 1.0
+        if i > 0:
+            L[i, i - 1] = -1.0
+        if i < n - 1:
+            L[i, i + 1] = -1.0
+    if n == 1:
+        L[0, 0] = 0.0
+    return B, L
+
+
+class RK4Reference:
+    """The equations of the CPG-core issue, integrated with RK4 and many substeps."""
+
+    def __init__(self, n, R, omega, mu, a, dp, phi0, offset, b=None, substeps=400):
+        self.B, L = doc_matrices(n)
+        self.A = -np.diag(mu) @ L
+        self.mu, self.a = np.asarray(mu, float), np.asarray(a, float)
+        self.b = self.a if b is None else np.asarray(b, float)
+        self.R, self.omega, self.dp, self.offset = (
+            np.array(v, float) for v in (R, omega, dp, offset)
+        )
+        self.phi = np.array(phi0, float)
+        self.r, self.dr = self.R.copy(), np.zeros(n)
+        self.d, self.dd = self.offset.copy(), np.zeros(n)
+        self.substeps = substeps
+
+    def deriv(self, s):
+        phi, r, dr, d, dd = s
+        dphi = self.omega + self.A @ phi + self.mu * (self.B @ self.dp)
+        ddr = self.a * (self.a / 4 * (self.R - r) - dr)
+        ddd = self.b * (self.b / 4 * (self.offset - d) - dd)
+        return np.array([dphi, dr, ddr, dd, ddd])
+
+    def step(self, dt):
+        s = np.array([self.phi, self.r, self.dr, self.d, self.dd])
+        h = dt / self.substeps
+        for _ in range(self.substeps):
+            k1 = self.deriv(s)
+            k2 = self.deriv(s + h / 2 * k1)
+            k3 = self.deriv(s + h / 2 * k2)
+            k4 = self.deriv(s + h * k3)
+            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.phi, self.r, self.dr, self.d, self.dd = s
+
+    def output(self):
+        return self.r * np.sin(self.phi) + self.d
+
+
+def doc_cpg(n=5, **kwargs) -> CPG:
+    defaults = dict(
+        n=n,
+        R=np.ones((n, 1)),
+        omega=np.full((n, 1), 0.1),
+        mu=np.full((n, 1), 0.5),
+        a=np.full((n, 1), 0.1),
+        dp=np.full((n - 1, 1), math.pi / 5),
+        init_phi=np.zeros((n, 1)),
+        offset=np.zeros((n, 1)),
+    )
+    defaults.update(kwargs)
+    return CPG(**defaults)
+
+
+def test_document_example_verbatim():
+    n_joints = 5
+    cpg = CPG(
+        n=n_joints,
+        R=np.array([[1.0], [1.0], [1.0], [1.0], [1.0]]),
+        omega=np.array([[0.1], [0.1], [0.1], [0.1], [0.1]]),
+        mu=np.array([[0.5], [0.5], [0.5], [0.5], [0.5]]),
+        a=np.array([[0.1], [0.1], [0.1], [0.1], [0.1]]),
+        dp=np.array([[math.pi / 5], [math.pi / 5], [math.pi / 5], [math.pi / 5]]),
+        init_phi=np.zeros((n_joints, 1)),
+        offset=np.zeros((n_joints, 1)),
+    )
+    for _ in range(200):
+        cpg.update()
+        x = cpg.output()
+    assert isinstance(x, np.ndarray) and x.shape == (n_joints, 1)
+    assert np.all(np.isfinite(x)) and np.all(np.abs(x) <= 1.0 + 1e-12)
+
+
+@pytest.mark.parametrize("mu", [0.3, 0.5, 1.0])
+def test_phase_lock_to_dp_for_any_mu(mu):
+    rng = np.random.default_rng(0)
+    n = 6
+    dp = rng.uniform(-1.0, 1.0, n - 1)
+    for _ in range(5):
+        cpg = CPG(n, R=1.0, omega=0.3, mu=mu, a=0.1, dp=dp, init_phi=rng.uniform(-10, 10, n))
+        for _ in range(2000):
+            cpg.update()
+        phi = cpg.phi.ravel()
+        np.testing.assert_allclose(phi[:-1] - phi[1:], dp, atol=1e-8)
+
+
+def test_amplitude_step_is_critically_damped_and_monotone():
+    a, dt = 0.4, 0.05
+    cpg = CPG(3, R=1.0, omega=1.0, mu=0.5, a=a, dt=dt)
+    cpg.set_amp(np.array([2.0, 0.5, 1.0]))
+    t = dt * np.arange(1, 801)
+    r = np.empty((t.size, 3))
+    for k in range(t.size):
+        cpg.update()
+        r[k] = cpg.r.ravel()
+    lam = a / 2
+    for ch, (r0, R1) in enumerate([(1.0, 2.0), (1.0, 0.5), (1.0, 1.0)]):
+        analytic = R1 + (r0 - R1) * (1 + lam * t) * np.exp(-lam * t)
+        np.testing.assert_allclose(r[:, ch], analytic, atol=1e-12)
+    assert np.all(np.diff(r[:, 0]) > 0) and np.all(r[:, 0] <= 2.0)
+    assert np.all(np.diff(r[:, 1]) < 0) and np.all(r[:, 1] >= 0.5)
+
+
+def test_frequency_sets_zero_crossings():
+    dt, steps = 0.01, 20000
+    for omega in (2.0, 5.0):
+        cpg = CPG(2, R=1.0, omega=omega, mu=1.0, a=1.0, dp=0.5, dt=dt)
+        x = cpg.rollout(steps)[:, 0]
+        crossings = np.count_nonzero(np.signbit(x[1:]) != np.signbit(x[:-1]))
+        expected = omega * dt * steps / math.pi
+        assert abs(crossings - expected) <= 1
+
+
+def test_matches_fine_reference_through_switches_of_all_inputs():
+    n, rng = 5, np.random.default_rng(1)
+    mu, a, b = rng.uniform(0.2, 1.0, n), rng.uniform(0.05, 0.3, n), rng.uniform(0.05, 0.3, n)
+    R, omega, dp, off = np.ones(n), np.full(n, 0.1), np.full(n - 1, math.pi / 5), np.zeros(n)
+    phi0 = rng.uniform(-1, 1, n)
+    cpg = CPG(n, R, omega, mu, a, dp, phi0, off, b=b)
+    ref = RK4Reference(n, R, omega, mu, a, dp, phi0, off, b=b)
+    worst = 0.0
+    for k in range(600):
+        if k in (100, 250, 400, 500):
+            R, omega = rng.uniform(0, 3, n), rng.uniform(0.02, 0.3, n)
+            dp, off = rng.uniform(-3, 3, n - 1), rng.uniform(-1, 1, n)
+            cpg.set_amp(R), cpg.set_freq(omega), cpg.set_phase_shift(dp), cpg.set_offset(off)
+            ref.R, ref.omega, ref.dp, ref.offset = R, omega, dp, off
+        cpg.update()
+        ref.step(1.0)
+        worst = max(worst, np.abs(cpg.output().ravel() - ref.output()).max())
+    assert worst < 1e-6
+
+
+def test_reference_euler_is_not_exact():
+    """The test above can fail: the reference code's explicit Euler drifts far from it."""
+    n = 5
+    ref = RK4Reference(
+        n,
+        np.ones(n),
+        np.full(n, 0.1),
+        np.full(n, 0.5),
+        np.full(n, 0.1),
+        np.full(n - 1, 0.6),
+        np.linspace(0, 3, n),
+        np.zeros(n),
+    )
+    B, L = doc_matrices(n)
+    phi, worst = np.linspace(0, 3, n), 0.0
+    for _ in range(50):
+        phi = phi + 0.1 + (-0.5 * L) @ phi + 0.5 * B @ np.full(n - 1, 0.6)
+        ref.step(1.0)
+        worst = max(worst, np.abs(phi - ref.phi).max())
+    assert worst > 1e-2
+
+
+@pytest.mark.parametrize("dt", [2.0, 5.0, 50.0])
+def test_stable_and_convergent_at_large_dt(dt):
+    n = 8
+    cpg = CPG(n, R=2.0, omega=0.1, mu=0.5, a=0.1, dp=0.4, init_phi=np.arange(n) * 3.0, dt=dt)
+    cpg.set_amp(3.0)
+    cpg.set_offset(-1.0)
+    for _ in range(400):
+        cpg.update()
+        assert np.all(np.abs(cpg.output()) < 10)
+    phi = cpg.phi.ravel()
+    np.testing.assert_allclose(phi[:-1] - phi[1:], 0.4, atol=1e-9)
+    np.testing.assert_allclose(cpg.r, 3.0, atol=1e-9)
+    np.testing.assert_allclose(cpg.delta, -1.0, atol=1e-9)
+
+
+def test_explicit_euler_is_unstable_where_exact_is_not():
+    """Euler at dt = 5 with mu = 0.5 on a chain of 8 diverges; the exact update does not."""
+    n = 8
+    _, L = doc_matrices(n)
+    phi = np.arange(n) * 0.3
+    for _ in range(100):
+        phi = phi + 5.0 * (-0.5 * L @ phi)
+    assert np.abs(phi).max() > 1e6
+
+
+@pytest.mark.parametrize("kind", ["amp", "freq", "phase_shift", "offset"])
+def test_outputs_continuous_at_each_kind_of_switch(kind):
+    """At a switch the output moves by O(dt), never by the size of the switch."""
+    dt = 1e-3
+    cpg = CPG(4, R=1.0, omega=2.0, mu=5.0, a=5.0, dp=math.pi / 5, dt=dt)
+    cpg.rollout(5000)
+    before = cpg.output().ravel()
+    {
+        "amp": lambda: cpg.set_amp(3.0),
+        "freq": lambda: cpg.set_freq(8.0),
+        "phase_shift": lambda: cpg.set_phase_shift(math.pi),
+        "offset": lambda: cpg.set_offset(2.0),
+    }[kind]()
+    x = np.vstack([before, cpg.rollout(5000)])
+    assert np.abs(np.diff(x, axis=0)).max() < 0.05
+    assert np.abs(x[-1] - before).max() > 0.5  # the switch did take effect
+
+
+def test_document_two_channel_example_locks_to_a_common_frequency():
+    """Erratum 4: omega = [3, 4] cannot keep two frequencies; both lock to the 1/mu mean."""
+    mu, dt = np.array([0.5, 2.0]), 0.01
+    cpg = CPG(2, R=[1, 2], omega=[3, 4], mu=mu, a=1.0, dp=math.pi, offset=[5, 6], dt=dt)
+    cpg.rollout(5000)
+    travelled = np.zeros(2)
+    for _ in range(1000):  # sum of per-update increments, immune to the 2 pi shifts
+        before = cpg.phi.ravel()
+        cpg.update()
+        travelled += (cpg.phi.ravel() - before + math.pi) % (2 * math.pi) - math.pi
+    speed = travelled
+    expected = (3 / mu[0] + 4 / mu[1]) / (1 / mu[0] + 1 / mu[1])
+    np.testing.assert_allclose(speed / (1000 * dt), expected, rtol=1e-9)
+    lag = cpg.phi.ravel()[0] - cpg.phi.ravel()[1]
+    np.testing.assert_allclose(lag, math.pi + (3 - 4) / mu.sum(), atol=1e-9)
+
+
+def test_rollout_equals_repeated_updates():
+    rng = np.random.default_rng(2)
+    a = CPG(5, R=rng.uniform(0, 2, 5), omega=0.2, mu=0.5, a=0.1, dp=0.3, dt=0.7)
+    b = CPG(5, R=rng.uniform(0, 2, 5), omega=0.2, mu=0.5, a=0.1, dp=0.3, dt=0.7)
+    for cpg in (a, b):
+        cpg.reset(rng.uniform(0, 1, 5) if cpg is a else a.phi, at_rest=True)
+        cpg.set_amp(1.5)
+    b.reset(a.phi, at_rest=True)
+    b.set_amp(1.5)
+    for _ in range(10):
+        xs = a.rollout(7)
+        ys = []
+        for _ in range(7):
+            b.update()
+            ys.append(b.output().ravel())
+        np.testing.assert_allclose(xs, np.array(ys), atol=1e-11)
+        # Phases may differ by a common multiple of 2 pi (wrapped at different times).
+        sa, sb = a.state, b.state
+        np.testing.assert_allclose(sa[:, 5:], sb[:, 5:], atol=1e-10)
+        np.testing.assert_allclose(np.sin(sa[:, :5]), np.sin(sb[:, :5]), atol=1e-10)
+        np.testing.assert_allclose(np.diff(sa[:, :5]), np.diff(sb[:, :5]), atol=1e-10)
+        a.set_offset(rng.uniform(-1, 1, 5))
+        b.set_offset(a.offset)
+
+
+def test_batch_rows_equal_single_cpgs():
+    rng = np.random.default_rng(3)
+    rows, n = 6, 4
+    R, omega = rng.uniform(0, 2, (rows, n)), rng.uniform(0.05, 0.2, (rows, n))
+    dp, off, phi0 = (
+        rng.uniform(-1, 1, (rows, n - 1)),
+        rng.uniform(-1, 1, (rows, n)),
+        rng.uniform(0, 6, (rows, n)),
+    )
+    batch = CPG(n, R, omega, 0.5, 0.1, dp, phi0, off, batch_size=rows)
+    singles = [CPG(n, R[i], omega[i], 0.5, 0.1, dp[i], phi0[i], off[i]) for i in range(rows)]
+    new_R = rng.uniform(0, 2, (rows, n))
+    for k in range(300):
+        if k == 100:
+            batch.set_amp(new_R)
+            for i, s in enumerate(singles):
+                s.set_amp(new_R[i])
+        batch.update()
+        for s in singles:
+            s.update()
+        expected = np.array([s.output().ravel() for s in singles])
+        np.testing.assert_allclose(batch.output(), expected, atol=1e-12)
+    traj = batch.rollout(5)
+    assert traj.shape == (5, rows, n)
+    for i, s in enumerate(singles):
+        np.testing.assert_allclose(traj[:, i], s.rollout(5), atol=1e-12)
+
+
+def test_shapes_accepted():
+    n = 3
+    for R in (1.0, np.ones(n), np.ones((n, 1))):
+        cpg = CPG(n, R=R, omega=0.1, mu=0.5, a=0.1, dp=np.zeros((n - 1, 1)))
+        assert cpg.output().shape == (n, 1)
+        assert cpg.R.shape == (n, 1)
+    batch = CPG(n, R=np.ones((7, n)), omega=0.1, mu=0.5, a=0.1, batch_size=7)
+    assert batch.output().shape == (7, n) and batch.dp.shape == (7, n - 1)
+
+
+def test_single_channel_is_valid():
+    cpg = CPG(1, R=2.0, omega=0.25, mu=0.5, a=0.1)
+    for _ in range(10):
+        cpg.update()
+    np.testing.assert_allclose(cpg.output(), [[2.0 * math.sin(2.5)]], atol=1e-12)
+    assert cpg.dp.shape == (0, 1)
+
+
+def test_no_aliasing_of_caller_or_returned_arrays():
+    R = np.ones((3, 1))
+    off = np.zeros(3)
+    cpg = CPG(3, R=R, omega=0.1, mu=0.5, a=0.1, dp=[0.1, 0.2], offset=off)
+    R[:] = 5.0
+    off[:] = 7.0
+    np.testing.assert_array_equal(cpg.R, 1.0)
+    np.testing.assert_array_equal(cpg.r, 1.0)  # state and target are separate arrays
+    np.testing.assert_array_equal(cpg.offset, 0.0)
+    cpg.set_amp(2.0)
+    np.testing.assert_array_equal(cpg.r, 1.0)
+    for name in ("phi", "r", "r_dot", "delta", "delta_dot", "R", "omega", "dp", "offset"):
+        before = getattr(cpg, name).copy()
+        getattr(cpg, name)[...] = 123.0
+        np.testing.assert_array_equal(getattr(cpg, name), before)
+    x = cpg.output()
+    x[:] = 99.0
+    assert np.all(cpg.output() != 99.0)
+
+
+def test_start_at_targets_and_from_rest():
+    cpg = CPG(3, R=2.0, omega=0.1, mu=0.5, a=0.1, offset=0.5, init_phi=[0.1, 0.2, 0.3])
+    np.testing.assert_allclose(cpg.r, 2.0)
+    np.testing.assert_allclose(cpg.delta, 0.5)
+    np.testing.assert_allclose(cpg.phi.ravel(), [0.1, 0.2, 0.3])
+    cpg.update()
+    cpg.reset([0.0, 0.0, 0.0], at_rest=True)
+    np.testing.assert_array_equal(cpg.r, 0.0)
+    np.testing.assert_array_equal(cpg.delta, 0.0)
+    np.testing.assert_array_equal(cpg.output(), 0.0)
+    cpg.reset([1.0, 1.0, 1.0])
+    np.testing.assert_allclose(cpg.r, 2.0)
+    np.testing.assert_array_equal(cpg.r_dot, 0.0)
+
+
+def test_graph_coupling_locks_consistent_ring():
+    pairs = [(0, 1), (1, 2), (2, 3), (3, 0)]
+    trot = np.array([0.0, math.pi, 0.0, math.pi])
+    dp = phase_shifts_for(trot, coupling=pairs)
+    assert abs(dp.sum()) < 1e-12  # consistent: zero sum around the cycle
+    rng = np.random.default_rng(4)
+    cpg = CPG(
+        4, R=1.0, omega=0.2, mu=0.5, a=0.1, dp=dp, init_phi=rng.uniform(0, 6, 4), coupling=pairs
+    )
+    for _ in range(1000):
+        cpg.update()
+    phi = cpg.phi.ravel()
+    lags = np.array([phi[i] - phi[j] for i, j in pairs])
+    np.testing.assert_allclose(lags, dp, atol=1e-8)
+
+
+def test_inconsistent_ring_settles_to_the_projection():
+    """Shifts that do not sum to zero around a cycle settle to their consistent part."""
+    pairs = [(0, 1), (1, 2), (2, 0)]
+    dp = np.array([1.0, 1.0, 1.0])  # sums to 3 around the cycle
+    cpg = CPG(3, R=1.0, omega=0.2, mu=0.5, a=0.1, dp=dp, coupling=pairs)
+    for _ in range(1000):
+        cpg.update()
+    phi = cpg.phi.ravel()
+    lags = np.array([phi[i] - phi[j] for i, j in pairs])
+    np.testing.assert_allclose(lags, dp - dp.mean(), atol=1e-8)
+
+
+def test_long_runs_keep_phases_small_and_outputs_exact():
+    cpg = CPG(2, R=1.0, omega=1.0, mu=0.5, a=0.1, dp=0.5)
+    for _ in range(100_000):
+        cpg.update()
+    phi = cpg.phi.ravel()
+    assert 0 <= phi[0] < 80  # unwrapped it would be 1e5
+    np.testing.assert_allclose(phi[0] - phi[1], 0.5, atol=1e-9)
+    np.testing.assert_allclose(cpg.output().ravel()[0], math.sin(100_000.0 + 0.25), atol=1e-8)
+
+
+BAD = [
+    (dict(R=np.ones((4, 1))), r"R must be .*\(5, 1\).*got shape \(4, 1\)"),
+    (dict(R=-np.ones(5)), "R must be >= 0, got -1.0"),
+    (dict(R=[1, 1, np.nan, 1, 1]), "R must be finite, got nan at index 2"),
+    (dict(omega=[1, 1, np.inf, 1, 1]), "omega must be finite"),
+    (dict(omega=np.ones((5, 2))), r"omega must be .*got shape \(5, 2\)"),
+    (dict(mu=0.0), "mu must be > 0, got 0.0"),
+    (dict(mu=np.ones(4)), r"mu must be a scalar, \(5,\) or \(5, 1\), got shape \(4,\)"),
+    (dict(a=-0.1), "a must be > 0, got -0.1"),
+    (dict(a=np.nan), "a must be finite"),
+    (dict(dp=np.ones((5, 1))), r"dp must be .*\(4, 1\).*got shape \(5, 1\)"),
+    (dict(init_phi=np.ones(6)), r"init_phi must be .*got shape \(6,\)"),
+    (dict(offset=[[np.nan]] * 5), "offset must be finite"),
+    (dict(dt=0.0), "dt must be a finite number > 0"),
+    (dict(R="big"), "R must be a number or numeric array, got 'big'"),
+    (dict(coupling=[(0, 5)]), r"coupling pair \(0, 5\) must join two different channels"),
+    (dict(coupling="ring"), "coupling must be 'chain' or a list of"),
+]
+
+
+@pytest.mark.parametrize("kwargs, message", BAD)
+def test_bad_constructor_input_raises(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        doc_cpg(**kwargs)
+
+
+@pytest.mark.parametrize("n", [0, -1, 2.5, True])
+def test_bad_channel_count_raises(n):
+    with pytest.raises(ValueError, match=f"n must be an integer >= 1, got {n!r}"):
+        CPG(n, R=1.0, omega=0.1, mu=0.5, a=0.1)
+
+
+def test_bad_setter_input_raises_and_keeps_state():
+    cpg = doc_cpg()
+    state = cpg.state
+    for call, message in [
+        (lambda: cpg.set_amp(np.ones((4, 1))), "R must be"),
+        (lambda: cpg.set_amp(-1.0), "R must be >= 0"),
+        (lambda: cpg.set_freq([np.nan] * 5), "omega must be finite"),
+        (lambda: cpg.set_phase_shift(np.ones(5)), r"dp must be .*got shape \(5,\)"),
+        (lambda: cpg.set_offset(np.ones((2, 5))), "offset must be"),
+        (lambda: cpg.reset(np.ones(3)), "init_phi must be"),
+        (lambda: cpg.rollout(0), "steps must be an integer >= 1"),
+        (lambda: cpg.set_inputs(np.ones(3)), r"u must have shape \(19,\)"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            call()
+    np.testing.assert_array_equal(cpg.state, state)
+    np.testing.assert_array_equal(cpg.R, 1.0)
+
+
+def test_batch_shape_errors_name_the_batch():
+    with pytest.raises(ValueError, match=r"\(3, 4\), got shape \(2, 4\)"):
+        CPG(4, R=np.ones((2, 4)), omega=0.1, mu=0.5, a=0.1, batch_size=3)
+    with pytest.raises(ValueError, match="batch_size must be None or an integer >= 1"):
+        CPG(4, R=1.0, omega=0.1, mu=0.5, a=0.1, batch_size=0)
