@@ -48,7 +48,7 @@ def simulate(setters, values) -> np.ndarray:
         if setters and k in SWITCHES:
             value = values[SWITCHES.index(k)]
             value = value if isinstance(value, tuple) else (value,)
-            for name, v in zip(setters, value):
+            for name, v in zip(setters, value, strict=True):
                 getattr(cpg, name)(v)
         cpg.update()
         x[k] = cpg.output().ravel()

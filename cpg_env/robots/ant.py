@@ -1,0 +1,77 @@
+"""Ant: Gymnasium's Ant-v5 quadruped with its eight hinges as CPG channels and gait presets.
+
+Channels follow the joints, leg by leg: hip_1, ankle_1, hip_2, ankle_2, hip_3, ankle_3, hip_4,
+ankle_4. The actuators run in another order (hip_4, ankle_4, hip_1, ankle_1, hip_2, ankle_2,
+hip_3, ankle_3); the wrapper maps channels to actuators by joint name. Legs, by where their
+hips sit (the Ant walks along +x): 1 front left (+x, +y), 2 back left, 3 back right,
+4 front right. (The XML's body names "front_right_leg" and "back_leg" do not match this.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.envs.mujoco import ant_v5
+
+from cpg_env.cpg import phase_shifts_for
+from cpg_env.robots._mujoco import QuietModelMixin
+
+__all__ = ["ANT_CPG", "CHANNELS", "COUPLING", "GAITS", "AntEnv", "ant_cpg"]
+
+CHANNELS = ("hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3", "hip_4", "ankle_4")
+HIPS = (0, 2, 4, 6)
+# Hips coupled in a ring around the body (1 -> 2 -> 3 -> 4 -> 1), each ankle to its hip.
+COUPLING = [(0, 2), (2, 4), (4, 6), (6, 0), (0, 1), (2, 3), (4, 5), (6, 7)]
+
+# Hip phases (rad) of legs 1..4: front left, back left, back right, front right.
+_HIP_PHASES = {
+    "trot": (0.0, np.pi, 0.0, np.pi),  # diagonal pairs together
+    "pace": (0.0, 0.0, np.pi, np.pi),  # same-side pairs together
+    "bound": (0.0, np.pi, np.pi, 0.0),  # front pair, then back pair
+    "walk": (0.0, 1.5 * np.pi, 0.5 * np.pi, np.pi),  # one leg at a time: FL, BR, FR, BL
+}
+ANKLE_LAG = np.pi / 2  # each ankle a quarter cycle behind its hip
+
+
+def _gait_phases(hips) -> np.ndarray:
+    phases = np.empty(8)
+    phases[list(HIPS)] = hips
+    phases[[h + 1 for h in HIPS]] = np.asarray(hips) - ANKLE_LAG
+    return phases
+
+
+GAITS = {name: _gait_phases(hips) for name, hips in _HIP_PHASES.items()}
+
+
+class AntEnv(QuietModelMixin, ant_v5.AntEnv):
+    """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`."""
+
+
+ANT_CPG = {
+    "mode": "position",
+    "channels": CHANNELS,
+    "coupling": COUPLING,
+    "amplitude": {"low": 0.0, "high": 0.6},  # rad
+    "frequency": {"low": 0.5, "high": 3.0},  # Hz
+    # offsets span each joint's range: hips +-30 deg, ankles 30..70 deg (legs 1, 4) or
+    # -70..-30 deg (legs 2, 3)
+    "offset": {
+        "low": np.array([-0.5, 0.5, -0.5, -1.2, -0.5, -1.2, -0.5, 0.5]),
+        "high": np.array([0.5, 1.2, 0.5, -0.5, 0.5, -0.5, 0.5, 1.2]),
+    },
+    # Position mode: over 120 random fixed settings each, the median open-loop return was 953
+    # (the Ant stays up) in position mode and 7 (it falls over) in torque mode; soft gains
+    # (kp 20 to 100) did best.
+    "kp": 60.0,  # N m / rad
+    "kd": 5.0,  # N m s / rad
+}
+
+
+def ant_cpg(gait: str | None = "trot", **overrides) -> dict:
+    """CPGAction kwargs for the Ant: phase shifts fixed to a gait preset, or learned if None."""
+    if gait is None:
+        phase_shift = {"low": -np.pi, "high": np.pi}
+    elif gait in GAITS:
+        phase_shift = phase_shifts_for(GAITS[gait], COUPLING)
+    else:
+        raise ValueError(f"gait must be one of {sorted(GAITS)} or None, got {gait!r}")
+    return {**ANT_CPG, "phase_shift": phase_shift, **overrides}

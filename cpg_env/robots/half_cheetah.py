@@ -1,0 +1,37 @@
+"""HalfCheetah: Gymnasium's HalfCheetah-v5, compiled without MuJoCo's deprecation warning.
+
+Six channels, in actuator order, which is also the joint order: bthigh, bshin, bfoot, fthigh,
+fshin, ffoot (back leg hip to foot, then front leg). Gears 120, 90, 60, 120, 60, 30.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.envs.mujoco import half_cheetah_v5
+
+from cpg_env.robots._mujoco import QuietModelMixin
+
+__all__ = ["CHANNELS", "HALF_CHEETAH_CPG", "HalfCheetahEnv"]
+
+CHANNELS = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
+
+
+class HalfCheetahEnv(QuietModelMixin, half_cheetah_v5.HalfCheetahEnv):
+    """HalfCheetah-v5 exactly, but its ``settotalmass`` is applied after compiling.
+
+    MuJoCo 4 warns about ``<compiler settotalmass>`` and writes ``MUJOCO_LOG.TXT``; the model
+    compiled here is identical field by field (see ``cpg_env.robots._mujoco``).
+    """
+
+
+# Chain coupling back thigh -> ... -> front foot, one learned phase shift per neighbour pair.
+# Torque mode: over 150 random fixed CPG settings each, the best open-loop return was 1458 in
+# torque mode and 826 in position mode (PD gains 0.5x to 8x the joint stiffness).
+HALF_CHEETAH_CPG = {
+    "mode": "torque",
+    "channels": CHANNELS,
+    "amplitude": {"low": 0.0, "high": 1.0},  # fraction of the half ctrlrange
+    "frequency": {"low": 0.5, "high": 3.0},  # Hz
+    "phase_shift": {"low": -np.pi, "high": np.pi},  # rad
+    "offset": {"low": -0.5, "high": 0.5},  # fraction of the half ctrlrange
+}

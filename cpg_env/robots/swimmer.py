@@ -1,0 +1,199 @@
+"""N-joint MuJoCo swimmer, a generalisation of Gymnasium's ``Swimmer-v5``.
+
+The swimmer is a chain of ``n_joints + 1`` capsules (length 1, radius 0.1, density 1000) in the
+same viscous fluid as Gymnasium's ``swimmer.xml`` (density 4000, viscosity 0.1, RK4, timestep
+0.01), joined by hinges with a +-100 degree range, each driven by a motor with gear 150 and
+``ctrlrange`` [-1, 1]. With ``n_joints=2`` the model is physically identical to
+``swimmer.xml``.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import utils
+from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
+
+from cpg_env.robots._mujoco import load_model
+
+__all__ = ["SWIMMER5_CPG", "SWIMMER_CPG", "SwimmerNEnv", "swimmer_xml"]
+
+_HEADER = """\
+<mujoco model="swimmer{n}">
+  <compiler angle="degree" inertiafromgeom="true"/>
+  <option density="4000" integrator="RK4" timestep="0.01" viscosity="0.1"/>
+  <default>
+    <geom conaffinity="0" condim="1" contype="0" material="geom" rgba="0.8 0.6 .4 1"/>
+    <joint armature="0.1"/>
+  </default>
+  <asset>
+    <texture builtin="gradient" height="100" rgb1="1 1 1" rgb2="0 0 0" type="skybox" width="100"/>
+    <texture builtin="flat" height="1278" mark="cross" markrgb="1 1 1" name="texgeom"
+      random="0.01" rgb1="0.8 0.6 0.4" rgb2="0.8 0.6 0.4" type="cube" width="127"/>
+    <texture builtin="checker" height="100" name="texplane" rgb1="0 0 0" rgb2="0.8 0.8 0.8"
+      type="2d" width="100"/>
+    <material name="MatPlane" reflectance="0.5" shininess="1" specular="1" texrepeat="30 30"
+      texture="texplane"/>
+    <material name="geom" texture="texgeom" texuniform="true"/>
+  </asset>
+  <worldbody>
+    <light cutoff="100" diffuse="1 1 1" dir="-0 0 -1.3" directional="true" exponent="1"
+      pos="0 0 1.3" specular=".1 .1 .1"/>
+    <geom condim="3" material="MatPlane" name="floor" pos="0 0 -0.1" rgba="0.8 0.9 0.8 1"
+      size="40 40 0.1" type="plane"/>
+    <body name="torso" pos="0 0 0">
+      <camera name="track" mode="trackcom" pos="0 -3 3" xyaxes="1 0 0 0 1 1"/>
+      <geom density="1000" fromto="1.5 0 0 0.5 0 0" size="0.1" type="capsule"/>
+      <joint axis="1 0 0" name="slider1" pos="0 0 0" type="slide"/>
+      <joint axis="0 1 0" name="slider2" pos="0 0 0" type="slide"/>
+      <joint axis="0 0 1" name="free_body_rot" pos="0 0 0" type="hinge"/>
+"""
+
+_LINK = """\
+{indent}<body name="link{i}" pos="{x} 0 0">
+{indent}  <geom density="1000" fromto="0 0 0 -1 0 0" size="0.1" type="capsule"/>
+{indent}  <joint axis="0 0 1" limited="true" name="motor{i}_rot" pos="0 0 0" range="-100 100"
+{indent}    type="hinge"/>
+"""
+
+_MOTOR = (
+    '    <motor name="motor{i}_rot" ctrllimited="true" ctrlrange="-1 1" gear="150.0"'
+    ' joint="motor{i}_rot"/>\n'
+)
+
+
+def swimmer_xml(n_joints: int) -> str:
+    """Returns the MJCF of a swimmer with ``n_joints`` actuated hinges (``n_joints + 1`` links).
+
+    Bodies are ``torso``, ``link1``, ..., ``link{n_joints}``; the unactuated root joints are
+    ``slider1``, ``slider2`` and ``free_body_rot`` (as in Gymnasium's ``swimmer.xml``), followed
+    by the hinges ``motor1_rot``, ..., ``motor{n_joints}_rot`` from head to tail. Actuator ``i``
+    (also named ``motor{i}_rot``) drives hinge ``i``, so actuators are in joint order.
+
+    Args:
+        n_joints: Number of actuated hinges; at least 1.
+
+    Returns:
+        The MJCF text.
+
+    Raises:
+        TypeError: If ``n_joints`` is not an integer.
+        ValueError: If ``n_joints`` is less than 1.
+    """
+    if isinstance(n_joints, bool) or not isinstance(n_joints, numbers.Integral):
+        raise TypeError(f"n_joints must be an int, got {n_joints!r}")
+    n = int(n_joints)
+    if n < 1:
+        raise ValueError(f"n_joints must be >= 1, got {n}")
+    parts = [_HEADER.format(n=n)]
+    for i in range(1, n + 1):
+        x = "0.5" if i == 1 else "-1"
+        parts.append(_LINK.format(indent="  " * (i + 2), i=i, x=x))
+    parts.extend(f"{'  ' * (i + 2)}</body>\n" for i in range(n, 0, -1))
+    parts.append("    </body>\n  </worldbody>\n  <actuator>\n")
+    parts.extend(_MOTOR.format(i=i) for i in range(1, n + 1))
+    parts.append("  </actuator>\n</mujoco>\n")
+    return "".join(parts)
+
+
+class SwimmerNEnv(SwimmerEnv):
+    """Gymnasium's ``Swimmer-v5`` with ``n_joints`` actuated joints instead of 2.
+
+    Everything but the model is inherited from ``SwimmerEnv``: the observation is
+    ``qpos[2:]`` (or all of ``qpos``) followed by ``qvel``, of size ``2 * n_joints + 4`` (or
+    ``+ 6``); the reward is ``forward_reward_weight * x_velocity - ctrl_cost_weight *
+    sum(action**2)``; the action space is ``Box(-1, 1, (n_joints,))``. The model is compiled
+    from :func:`swimmer_xml` in memory. Episodes never terminate; wrap the env in
+    ``gymnasium.wrappers.TimeLimit`` (``Swimmer-v5`` uses 1000 steps) to truncate them.
+    """
+
+    def __init__(
+        self,
+        n_joints: int = 5,
+        frame_skip: int = 4,
+        default_camera_config: dict[str, float] | None = None,
+        forward_reward_weight: float = 1.0,
+        ctrl_cost_weight: float = 1e-4,
+        reset_noise_scale: float = 0.1,
+        exclude_current_positions_from_observation: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        """Creates the environment.
+
+        Args:
+            n_joints: Number of actuated hinges (the swimmer has ``n_joints + 1`` links).
+            frame_skip: MuJoCo steps per environment step (``dt = 0.01 * frame_skip``).
+            default_camera_config: Camera configuration for rendering.
+            forward_reward_weight: Weight of the forward-velocity reward.
+            ctrl_cost_weight: Weight of the control cost.
+            reset_noise_scale: Half-width of the uniform noise added to the initial state.
+            exclude_current_positions_from_observation: Whether to drop the x and y
+                coordinates of the torso from the observation.
+            **kwargs: Passed on to ``MujocoEnv`` (``render_mode``, ``width``, ``height``,
+                ``camera_id``, ``camera_name``, ``max_geom``, ``visual_options``).
+
+        Raises:
+            TypeError: If ``n_joints`` is not an integer, or ``xml_file`` is given.
+            ValueError: If ``n_joints`` is less than 1.
+        """
+        if "xml_file" in kwargs:
+            raise TypeError("SwimmerNEnv builds its own model; xml_file is not accepted")
+        self._xml = swimmer_xml(n_joints)
+        self.n_joints = int(n_joints)
+        super().__init__(
+            # MujocoEnv requires an existing file path; the model is compiled from self._xml
+            # instead (see _initialize_simulation).
+            xml_file="swimmer.xml",
+            frame_skip=frame_skip,
+            default_camera_config=default_camera_config,
+            forward_reward_weight=forward_reward_weight,
+            ctrl_cost_weight=ctrl_cost_weight,
+            reset_noise_scale=reset_noise_scale,
+            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            **kwargs,
+        )
+        # Record our own constructor arguments for pickling (SwimmerEnv recorded its own).
+        utils.EzPickle.__init__(
+            self,
+            n_joints=n_joints,
+            frame_skip=frame_skip,
+            default_camera_config=default_camera_config,
+            forward_reward_weight=forward_reward_weight,
+            ctrl_cost_weight=ctrl_cost_weight,
+            reset_noise_scale=reset_noise_scale,
+            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            **kwargs,
+        )
+        self.fullpath = None
+
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Compiles the swimmer from its MJCF text (called by ``MujocoEnv.__init__``).
+
+        Returns:
+            The model and a fresh data object for it.
+        """
+        model = load_model(self._xml)
+        # As MujocoEnv does: grow, never shrink, the offscreen framebuffer to the render size.
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
+
+# CPG settings of the swimmers (CPGAction kwargs). Position mode: with these PD gains a hand-set
+# travelling wave scores about 350 on Swimmer-v5 and 470 on the 5-joint swimmer with no learning,
+# against about 210 and 250 for the best torque-mode wave. Stiffer gains score a little more
+# open loop (355 and 500 at kp 800 and 2000) but turn target changes into torque jumps twice as
+# large; mu and a trade how fast targets are reached against how smooth the commands are.
+SWIMMER_CPG = {
+    "mode": "position",
+    "amplitude": {"low": 0.0, "high": 1.2},  # rad
+    "frequency": {"low": 0.1, "high": 1.2},  # Hz
+    "phase_shift": {"low": -np.pi, "high": np.pi},  # rad, phi_i - phi_(i+1), head to tail
+    "offset": {"low": -0.5, "high": 0.5},  # rad
+    "kp": 400.0,  # N m / rad
+    "kd": 40.0,  # N m s / rad
+}
+SWIMMER5_CPG = {**SWIMMER_CPG, "amplitude": {"low": 0.0, "high": 1.0}, "kd": 20.0}

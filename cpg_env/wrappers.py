@@ -1,0 +1,401 @@
+"""The Gymnasium layer: a wrapper that lets a policy drive a MuJoCo robot through a CPG.
+
+The policy sets CPG targets (amplitudes, frequency, phase shifts, offsets) once per env step;
+the CPG advances at every MuJoCo substep, so each ``mj_step`` gets its own smooth command.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco import MujocoEnv
+
+from cpg_env.cpg import CPG
+
+__all__ = ["CPG_KWARGS", "CPGAction", "MODES", "PARAMETERS"]
+
+MODES = ("position", "torque")
+PARAMETERS = ("amplitude", "frequency", "phase_shift", "offset")
+# The keywords that configure the CPG layer (everything of CPGAction's but env and the reward).
+CPG_KWARGS = (
+    "channels",
+    "mode",
+    *PARAMETERS,
+    "per_channel_frequency",
+    "coupling",
+    "mu",
+    "a",
+    "b",
+    "kp",
+    "kd",
+    "init_phase",
+)
+
+
+def _is_learned(spec) -> bool:
+    return isinstance(spec, Mapping)
+
+
+class CPGAction(gym.Wrapper, gym.utils.EzPickle):
+    """Replace a MuJoCo robot's torque actions by the targets of a CPG, one channel per actuator.
+
+    Each of the four CPG inputs is either **learned**, given as ``{"low": lo, "high": hi}``
+    (the policy's action in ``[-1, 1]`` maps affinely onto ``[lo, hi]``), or **fixed**, given
+    as a number or one value per element. The action is ``Box(-1, 1, (k,), float32)`` laid out
+    as ``[amplitudes (n) | frequency (1, or n) | phase shifts (m) | offsets (n)]``, each block
+    present only when learned (:attr:`action_layout` lists the blocks).
+
+    Output modes:
+
+    * ``"position"``: the CPG output is a joint-angle target in rad. Every actuator becomes a
+      PD servo, ``torque = clip(kp (target - q) - kd q', gear * ctrlrange)``, which MuJoCo
+      evaluates at every physics step (the motor's gain and bias parameters are set so; the
+      torque limit is the motor's own).
+    * ``"torque"``: the CPG output, nominally in ``[-1, 1]``, is scaled into the actuator's
+      ``ctrlrange`` (``ctrl = mid + half_width * x``, clipped).
+
+    Reward: the robot's own step is called with a zero action, so it charges no control cost,
+    and the wrapper charges ``ctrl_cost_weight * mean over substeps of sum(force ** 2)`` on the
+    actuator forces actually applied (in the units of the raw action), so a CPG robot and its
+    raw twin pay for the same thing. ``info["reward_ctrl"]`` is replaced accordingly.
+
+    Observation: the robot's observation followed by the CPG state, ``sin(phi)``,
+    ``cos(phi)``, and amplitudes, offsets and their rates divided by their largest values.
+
+    Requirements on ``env``: a Gymnasium ``MujocoEnv`` whose ``step`` drives the physics through
+    ``do_simulation`` (all of Gymnasium's MuJoCo envs do), whose actuators are motors
+    (``gaintype`` fixed, no bias) on hinge joints, and whose reward charges its control cost on
+    the action (v5 ``ctrl_cost_weight``; pass ``ctrl_cost_weight`` for other envs). The wrapper
+    takes the physics stepping over (it replaces ``do_simulation`` on the unwrapped env) and, in
+    position mode, changes the actuators of the env's own model into servos.
+
+    Args:
+        env: the robot.
+        channels: joint names in channel order (default: actuator order); channel i drives the
+            actuator of ``channels[i]``.
+        mode: ``"position"`` or ``"torque"``.
+        amplitude: per channel; rad in position mode, fraction of the half ctrlrange in torque
+            mode.
+        frequency: Hz; shared by all channels unless ``per_channel_frequency``.
+        phase_shift: rad, one per coupled pair (``phi_i - phi_j``).
+        offset: per channel, same unit as ``amplitude``.
+        coupling: ``"chain"`` or a list of ``(i, j)`` channel pairs.
+        mu, a, b: phase, amplitude and offset convergence rates in 1/s (``b`` defaults to
+            ``a``). At ``a = 10`` a new amplitude is 90 % reached in 0.8 s; faster rates follow
+            the policy sooner but turn its changes into sharper commands.
+        kp, kd: PD gains per channel (N m / rad and N m s / rad), position mode.
+        init_phase: ``"random"`` (uniform in [0, 2 pi) from the env's ``np_random``) or fixed
+            phases in rad.
+        ctrl_cost_weight: weight of the control cost; default the env's ``_ctrl_cost_weight``.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> env = CPGAction(gym.make("Swimmer-v5").unwrapped, amplitude={"low": 0, "high": 1},
+        ...                 frequency={"low": 0.2, "high": 1.0}, phase_shift=1.0, offset=0.0,
+        ...                 kp=20.0, kd=2.0)
+        >>> env.action_space
+        Box(-1.0, 1.0, (3,), float32)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        >>> info["joint_command"].shape   # (frame_skip, n_actuators): one command per mj_step
+        (4, 2)
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        *,
+        channels: Sequence[str] | None = None,
+        mode: str = "position",
+        amplitude=None,
+        frequency=None,
+        phase_shift=0.0,
+        offset=0.0,
+        per_channel_frequency: bool = False,
+        coupling="chain",
+        mu: float = 2.0,
+        a: float = 10.0,
+        b: float | None = None,
+        kp=None,
+        kd=None,
+        init_phase="random",
+        ctrl_cost_weight: float | None = None,
+    ) -> None:
+        # Pickles as its constructor call (Gymnasium's MuJoCo envs do the same): a copy is a
+        # fresh env with the same settings, its model converted again.
+        settings = {k: v for k, v in locals().items() if k in CPG_KWARGS}
+        gym.utils.EzPickle.__init__(self, env, ctrl_cost_weight=ctrl_cost_weight, **settings)
+        super().__init__(env)
+        robot = env.unwrapped
+        if not isinstance(robot, MujocoEnv):
+            raise ValueError(f"env must be a Gymnasium MujocoEnv, got {type(robot).__name__}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if amplitude is None or frequency is None:
+            raise ValueError("amplitude and frequency must be given (a value or {low, high})")
+        self.mode = mode
+        self._robot = robot
+        model = robot.model
+        self._model, self._data = model, robot.data
+        self._frame_skip = int(robot.frame_skip)
+
+        self.actuators = self._channel_actuators(model, channels)
+        self.channels = tuple(
+            model.joint(int(model.actuator_trnid[i, 0])).name for i in self.actuators
+        )
+        n = len(self.actuators)
+        self.n_channels = n
+        # Commands are written to data.ctrl in actuator order; channel c drives actuator
+        # self.actuators[c], so the inverse permutation takes CPG outputs into actuator order.
+        order = np.empty(n, dtype=int)
+        order[self.actuators] = np.arange(n)
+        self._to_actuator_order = None if np.all(order == np.arange(n)) else order
+
+        if ctrl_cost_weight is None:
+            ctrl_cost_weight = getattr(robot, "_ctrl_cost_weight", None)
+            if ctrl_cost_weight is None:
+                raise ValueError(
+                    f"{type(robot).__name__} has no _ctrl_cost_weight: pass ctrl_cost_weight"
+                )
+        self.ctrl_cost_weight = float(ctrl_cost_weight)
+
+        dt = float(model.opt.timestep)
+        freq_size = n if per_channel_frequency else 1
+        self.cpg = CPG(n, R=0.0, omega=0.0, mu=mu, a=a, b=b, dt=dt, coupling=coupling)
+        m = self.cpg.m
+        slices = self.cpg.input_slices
+
+        # The inputs u are affine in the clipped action: u = u0 + action @ U.
+        blocks = []
+        u0 = np.zeros(3 * n + m)
+        U_rows = []
+        for name, spec, size, scale, key in (
+            ("amplitude", amplitude, n, 1.0, "R"),
+            ("frequency", frequency, freq_size, 2.0 * np.pi, "omega"),
+            ("phase_shift", phase_shift, m, 1.0, "dp"),
+            ("offset", offset, n, 1.0, "offset"),
+        ):
+            idx = np.arange(slices[key].start, slices[key].stop)
+            if _is_learned(spec):
+                low = self._values(f"{name}['low']", spec.get("low"), size)
+                high = self._values(f"{name}['high']", spec.get("high"), size)
+                if np.any(high < low):
+                    raise ValueError(f"{name}: high must be >= low, got {low} and {high}")
+                if name == "amplitude" and np.any(low < 0):
+                    raise ValueError(f"amplitude['low'] must be >= 0, got {low}")
+                rows = np.zeros((size, 3 * n + m))
+                # A shared frequency is one action entry driving every channel's omega.
+                rows[np.arange(size).repeat(idx.size // size), idx] = np.repeat(
+                    (high - low) / 2 * scale, idx.size // size
+                )
+                u0[idx] = np.repeat((high + low) / 2 * scale, idx.size // size)
+                U_rows.append(rows)
+                blocks.append((name, size, low, high))
+                bound = np.maximum(np.abs(low), np.abs(high))
+            else:
+                value = self._values(name, spec, idx.size)
+                if name == "amplitude" and np.any(value < 0):
+                    raise ValueError(f"amplitude must be >= 0, got {value}")
+                u0[idx] = value * scale
+                bound = np.abs(value)
+            if name == "amplitude":
+                amp_bound = bound
+            elif name == "offset":
+                off_bound = bound
+        self.action_layout = tuple(blocks)
+        k = sum(size for _, size, _, _ in blocks)
+        if k == 0:
+            raise ValueError("at least one of amplitude, frequency, phase_shift, offset is learned")
+        self._u0 = u0
+        self._U = np.vstack(U_rows)
+        self.action_space = spaces.Box(-1.0, 1.0, (k,), np.float32)
+
+        amp_scale = np.where(amp_bound > 0, amp_bound, 1.0)
+        off_scale = np.where(off_bound > 0, off_bound, 1.0)
+        # State layout [phi | r | delta | r' | delta']: scale everything after phi to O(1).
+        self._feature_scale = 1.0 / np.concatenate(
+            [amp_scale, off_scale, amp_scale * self.cpg.a / 2, off_scale * self.cpg.b / 2]
+        )
+        self._features = np.empty(6 * n)
+        base = env.observation_space
+        feat_low = np.concatenate([-np.ones(2 * n), np.full(4 * n, -np.inf)])
+        self.observation_space = spaces.Box(
+            np.concatenate([np.broadcast_to(base.low, base.shape), feat_low]),
+            np.concatenate([np.broadcast_to(base.high, base.shape), -feat_low]),
+            dtype=np.float64,
+        )
+
+        self._init_phase = init_phase
+        if not (isinstance(init_phase, str) and init_phase == "random"):
+            self._init_phase = self._values("init_phase", init_phase, n)
+
+        ctrl_range = model.actuator_ctrlrange[self.actuators].copy()
+        if mode == "position":
+            self._make_servos(model, kp, kd)
+        else:
+            self._ctrl_mid = ctrl_range.mean(axis=1)
+            self._ctrl_half = (ctrl_range[:, 1] - ctrl_range[:, 0]) / 2
+            self._ctrl_low, self._ctrl_high = ctrl_range[:, 0], ctrl_range[:, 1]
+
+        self._zero_action = np.zeros(model.nu)
+        self._commands = np.zeros((self._frame_skip, model.nu))
+        self._forces = np.zeros((self._frame_skip, model.nu))
+        robot.do_simulation = self._do_simulation
+
+    # ------------------------------------------------------------------ set-up
+    @staticmethod
+    def _channel_actuators(model: mujoco.MjModel, channels) -> np.ndarray:
+        for i in range(model.nu):
+            joint = int(model.actuator_trnid[i, 0])
+            if (
+                model.actuator_trntype[i] != mujoco.mjtTrn.mjTRN_JOINT
+                or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE
+                or model.actuator_gaintype[i] != mujoco.mjtGain.mjGAIN_FIXED
+                or model.actuator_biastype[i] != mujoco.mjtBias.mjBIAS_NONE
+            ):
+                raise ValueError(
+                    f"actuator {i} must be a motor on a hinge joint (fixed gain, no bias)"
+                )
+        joint_of = {model.joint(int(model.actuator_trnid[i, 0])).name: i for i in range(model.nu)}
+        if channels is None:
+            return np.arange(model.nu)
+        channels = list(channels)
+        unknown = [c for c in channels if c not in joint_of]
+        if unknown or sorted(channels) != sorted(joint_of) or len(set(channels)) != len(channels):
+            raise ValueError(
+                f"channels must name each actuated joint once, got {channels}; "
+                f"actuated joints are {sorted(joint_of)}"
+            )
+        return np.array([joint_of[c] for c in channels])
+
+    def _values(self, name: str, value, size: int) -> np.ndarray:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number or {size} numbers, got {value!r}") from None
+        if arr.ndim == 0:
+            arr = np.full(size, float(arr))
+        if arr.shape != (size,):
+            raise ValueError(f"{name} must be a number or {size} numbers, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite, got {arr}")
+        return arr
+
+    def _make_servos(self, model: mujoco.MjModel, kp, kd) -> None:
+        if kp is None or kd is None:
+            raise ValueError("position mode needs PD gains kp and kd")
+        kp = self._values("kp", kp, self.n_channels)
+        kd = self._values("kd", kd, self.n_channels)
+        if np.any(kp <= 0) or np.any(kd < 0):
+            raise ValueError(f"kp must be > 0 and kd >= 0, got kp={kp}, kd={kd}")
+        self.kp, self.kd = kp, kd
+        act = self.actuators
+        gear = model.actuator_gear[act, 0]
+        joints = model.actuator_trnid[act, 0]
+        # Actuator force = gain * ctrl + bias1 * length + bias2 * velocity, with length
+        # = gear * q for a joint transmission; the joint torque is gear * force.
+        model.actuator_forcerange[act] = model.actuator_ctrlrange[act]
+        model.actuator_forcelimited[act] = 1
+        model.actuator_gaintype[act] = mujoco.mjtGain.mjGAIN_FIXED
+        model.actuator_biastype[act] = mujoco.mjtBias.mjBIAS_AFFINE
+        model.actuator_gainprm[act, :] = 0.0
+        model.actuator_gainprm[act, 0] = kp / gear
+        model.actuator_biasprm[act, :] = 0.0
+        model.actuator_biasprm[act, 1] = -kp / gear**2
+        model.actuator_biasprm[act, 2] = -kd / gear**2
+        limited = model.jnt_limited[joints].astype(bool)
+        model.actuator_ctrllimited[act] = limited
+        model.actuator_ctrlrange[act[limited]] = model.jnt_range[joints[limited]]
+
+    def action_for(self, **values) -> np.ndarray:
+        """The action that sets the learned inputs to the given values (others at mid-range).
+
+        Values are in the units of the constructor (rad, Hz), one number or one per element,
+        and must lie in their ranges. This is how an open-loop gait is written as a policy.
+
+        Example:
+            >>> import gymnasium as gym, cpg_env
+            >>> env = gym.make("cpg_env/Swimmer-v0")
+            >>> action_for = env.get_wrapper_attr("action_for")
+            >>> action_for(amplitude=0.9, frequency=0.65, phase_shift=np.pi / 4, offset=0.0)
+            array([0.5 , 0.5 , 0.  , 0.25, 0.  , 0.  ], dtype=float32)
+        """
+        learned = {name: (low, high) for name, _, low, high in self.action_layout}
+        unknown = sorted(set(values) - set(learned))
+        if unknown:
+            raise ValueError(f"{unknown} are not learned inputs; learned: {sorted(learned)}")
+        parts = []
+        for name, size, low, high in self.action_layout:
+            if name not in values:
+                parts.append(np.zeros(size))
+                continue
+            value = self._values(name, values[name], size)
+            if np.any(value < low) or np.any(value > high):
+                raise ValueError(f"{name} must lie in [{low}, {high}], got {value}")
+            half = (high - low) / 2
+            parts.append(
+                np.divide(value - (high + low) / 2, half, out=np.zeros(size), where=half > 0)
+            )
+        return np.concatenate(parts).astype(np.float32)
+
+    # ------------------------------------------------------------------ stepping
+    def _do_simulation(self, ctrl, n_frames) -> None:
+        """Stands in for the robot's ``do_simulation``: one command per physics step."""
+        model, data = self._model, self._data
+        for k in range(n_frames):
+            data.ctrl[:] = self._commands[k]
+            mujoco.mj_step(model, data)
+            self._forces[k] = data.actuator_force
+        mujoco.mj_rnePostConstraint(model, data)
+
+    def _observation(self, obs: np.ndarray) -> np.ndarray:
+        n, z, f = self.n_channels, self.cpg.state[0], self._features
+        np.sin(z[:n], out=f[:n])
+        np.cos(z[:n], out=f[n : 2 * n])
+        np.multiply(z[n:], self._feature_scale, out=f[2 * n :])
+        return np.concatenate([obs, f])
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(
+                f"action must have shape {self.action_space.shape}, got {action.shape}"
+            )
+        if not np.isfinite(action).all():
+            bad = np.flatnonzero(~np.isfinite(action)).tolist()
+            raise ValueError(f"action must be finite, got {action[bad].tolist()} at {bad}")
+        action = np.clip(action, -1.0, 1.0)
+        self.cpg.set_inputs(self._u0 + action @ self._U, validate=False)
+        x = self.cpg.rollout(self._frame_skip)
+        commands = x
+        if self.mode == "torque":
+            commands = np.clip(
+                self._ctrl_mid + self._ctrl_half * x, self._ctrl_low, self._ctrl_high
+            )
+        if self._to_actuator_order is not None:
+            commands = commands[:, self._to_actuator_order]
+        self._commands[:] = commands
+
+        obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
+        ctrl_cost = self.ctrl_cost_weight * float(np.square(self._forces).sum()) / self._frame_skip
+        reward = float(reward) - ctrl_cost
+        info["reward_ctrl"] = -ctrl_cost
+        info["joint_command"] = self._forces.copy()
+        info["cpg_output"] = x
+        info["cpg_state"] = self.cpg.state[0]
+        return self._observation(obs), reward, terminated, truncated, info
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        if isinstance(self._init_phase, str):
+            phase = self.np_random.uniform(0.0, 2.0 * np.pi, self.n_channels)
+        else:
+            phase = self._init_phase
+        self.cpg.set_inputs(self._u0, validate=False)
+        self.cpg.reset(phase, at_rest=True)
+        info["cpg_state"] = self.cpg.state[0]
+        return self._observation(obs), info
