@@ -169,23 +169,26 @@ class CPG:
 
         n, m = self.n, self.m
         # Inputs u = [omega | dp | R | offset]; state z = [phi | r | delta | r' | delta'].
-        self._u = np.zeros((self._rows, 3 * n + m))
+        # One buffer [z | u] so that a rollout is a single matrix product.
+        self._zu = np.zeros((self._rows, 8 * n + m))
+        self._z = self._zu[:, : 5 * n]
+        self._u = self._zu[:, 5 * n :]
         self._omega = self._u[:, :n]
         self._dp = self._u[:, n : n + m]
         self._R = self._u[:, n + m : 2 * n + m]
         self._offset = self._u[:, 2 * n + m :]
-        self._z = np.zeros((self._rows, 5 * n))
         self._phi = self._z[:, :n]
         self._r = self._z[:, n : 2 * n]
         self._delta = self._z[:, 2 * n : 3 * n]
         self._r_dot = self._z[:, 3 * n : 4 * n]
         self._delta_dot = self._z[:, 4 * n :]
-        self._tmp = np.empty_like(self._z)
+        self._tmp = np.empty((self._rows, 5 * n))
         self._MT, self._NT = self._transition(self.dt)
-        self._rollouts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._c = np.zeros_like(self._z)
+        self._rollouts: dict[int, np.ndarray] = {}
+        self._c = np.zeros((self._rows, 5 * n))
         self._dirty = True
         self._updates = 0
+        self._next_wrap = _WRAP_EVERY
 
         self.set_freq(omega)
         self.set_amp(R)
@@ -355,6 +358,7 @@ class CPG:
 
     def _wrap(self) -> None:
         self._phi -= TWO_PI * np.floor(self._phi[:, :1] / TWO_PI)
+        self._next_wrap = self._updates + _WRAP_EVERY
 
     def update(self) -> None:
         """Advance the state by one step of length ``dt``, exactly."""
@@ -364,7 +368,7 @@ class CPG:
         np.matmul(self._z, self._MT, out=self._tmp)
         np.add(self._tmp, self._c, out=self._z)
         self._updates += 1
-        if self._updates % _WRAP_EVERY == 0:
+        if self._updates >= self._next_wrap:
             self._wrap()
 
     def output(self) -> np.ndarray:
@@ -381,22 +385,22 @@ class CPG:
         ``(steps, n)``, or ``(steps, batch_size, n)`` for a batch. The per-``steps`` maps
         are computed once and cached.
         """
-        maps = self._rollouts.get(steps)
-        if maps is None:
+        W = self._rollouts.get(steps)
+        if W is None:
             if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
                 raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
-            pairs = [self._transition(self.dt * (k + 1)) for k in range(steps)]
-            maps = (np.hstack([p[0] for p in pairs]), np.hstack([p[1] for p in pairs]))
-            self._rollouts[steps] = maps
-        MT, NT = maps
+            # [z | u] @ W gives the states after 1, ..., steps updates side by side.
+            W = np.hstack([np.vstack(self._transition(self.dt * (k + 1))) for k in range(steps)])
+            self._rollouts[steps] = W
         n = self.n
-        Z = (self._z @ MT + self._u @ NT).reshape(self._rows, steps, 5 * n)
+        Z = (self._zu @ W).reshape(self._rows, steps, 5 * n)
         x = np.sin(Z[:, :, :n])
         x *= Z[:, :, n : 2 * n]
         x += Z[:, :, 2 * n : 3 * n]
         self._z[...] = Z[:, -1]
         self._updates += steps
-        self._wrap()
+        if self._updates >= self._next_wrap:
+            self._wrap()
         return x[0] if self.batch_size is None else x.transpose(1, 0, 2)
 
     @property

@@ -6,6 +6,7 @@ the CPG advances at every MuJoCo substep, so each ``mj_step`` gets its own smoot
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import gymnasium as gym
@@ -237,13 +238,15 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         if mode == "position":
             self._make_servos(model, kp, kd)
         else:
+            if not np.all(model.actuator_ctrllimited[self.actuators]):
+                raise ValueError("torque mode needs ctrllimited actuators (a ctrlrange to scale)")
             self._ctrl_mid = ctrl_range.mean(axis=1)
             self._ctrl_half = (ctrl_range[:, 1] - ctrl_range[:, 0]) / 2
-            self._ctrl_low, self._ctrl_high = ctrl_range[:, 0], ctrl_range[:, 1]
 
         self._zero_action = np.zeros(model.nu)
         self._commands = np.zeros((self._frame_skip, model.nu))
         self._forces = np.zeros((self._frame_skip, model.nu))
+        self._ctrl, self._actuator_force = self._data.ctrl, self._data.actuator_force
         robot.do_simulation = self._do_simulation
 
     # ------------------------------------------------------------------ set-up
@@ -346,10 +349,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
     def _do_simulation(self, ctrl, n_frames) -> None:
         """Stands in for the robot's ``do_simulation``: one command per physics step."""
         model, data = self._model, self._data
-        for k in range(n_frames):
-            data.ctrl[:] = self._commands[k]
+        ctrl, force = self._ctrl, self._actuator_force
+        for command, applied in zip(self._commands, self._forces, strict=True):
+            ctrl[:] = command
             mujoco.mj_step(model, data)
-            self._forces[k] = data.actuator_force
+            applied[:] = force
         mujoco.mj_rnePostConstraint(model, data)
 
     def _observation(self, obs: np.ndarray) -> np.ndarray:
@@ -365,23 +369,22 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             raise ValueError(
                 f"action must have shape {self.action_space.shape}, got {action.shape}"
             )
-        if not np.isfinite(action).all():
+        if not math.isfinite(action.sum()) and not np.isfinite(action).all():
             bad = np.flatnonzero(~np.isfinite(action)).tolist()
             raise ValueError(f"action must be finite, got {action[bad].tolist()} at {bad}")
-        action = np.clip(action, -1.0, 1.0)
+        action = np.minimum(np.maximum(action, -1.0), 1.0)  # np.clip costs 3x more here
         self.cpg.set_inputs(self._u0 + action @ self._U, validate=False)
         x = self.cpg.rollout(self._frame_skip)
         commands = x
-        if self.mode == "torque":
-            commands = np.clip(
-                self._ctrl_mid + self._ctrl_half * x, self._ctrl_low, self._ctrl_high
-            )
+        if self.mode == "torque":  # MuJoCo clamps ctrl to the ctrlrange itself
+            commands = self._ctrl_mid + self._ctrl_half * x
         if self._to_actuator_order is not None:
             commands = commands[:, self._to_actuator_order]
         self._commands[:] = commands
 
         obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
-        ctrl_cost = self.ctrl_cost_weight * float(np.square(self._forces).sum()) / self._frame_skip
+        forces = self._forces.ravel()
+        ctrl_cost = self.ctrl_cost_weight * float(forces @ forces) / self._frame_skip
         reward = float(reward) - ctrl_cost
         info["reward_ctrl"] = -ctrl_cost
         info["joint_command"] = self._forces.copy()
