@@ -12,9 +12,15 @@ from typing import Any
 
 from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 
-from cpg_env.robots.ant import AntEnv, ant_cpg
-from cpg_env.robots.half_cheetah import HALF_CHEETAH_CPG, HalfCheetahEnv
-from cpg_env.robots.swimmer import SWIMMER5_CPG, SWIMMER_CPG, SwimmerNEnv
+from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, ant_cpg
+from cpg_env.robots.half_cheetah import HALF_CHEETAH_CPG, HALF_CHEETAH_OPEN_LOOP, HalfCheetahEnv
+from cpg_env.robots.swimmer import (
+    SWIMMER5_CPG,
+    SWIMMER5_OPEN_LOOP,
+    SWIMMER_CPG,
+    SWIMMER_OPEN_LOOP,
+    SwimmerNEnv,
+)
 from cpg_env.wrappers import CPG_KWARGS, CPGAction
 
 __all__ = ["ROBOTS", "Robot", "make_cpg", "make_raw"]
@@ -29,11 +35,13 @@ def _merge(defaults: dict) -> Callable[..., dict]:
 
 @dataclass(frozen=True)
 class Robot:
-    """A registered robot: its raw env and the CPG settings it is wrapped with."""
+    """A registered robot: its raw env, the CPG settings it is wrapped with, and the fixed CPG
+    inputs of its open-loop baseline (``env_kwargs`` there are passed to gymnasium.make)."""
 
     name: str
     env_class: type
     cpg_kwargs: Callable[..., dict]
+    open_loop: dict
     env_kwargs: dict = field(default_factory=dict)
     max_episode_steps: int = 1000
     extra_cpg_keys: tuple[str, ...] = ()
@@ -42,10 +50,10 @@ class Robot:
 ROBOTS = {
     robot.name: robot
     for robot in (
-        Robot("Swimmer", SwimmerEnv, _merge(SWIMMER_CPG)),
-        Robot("Swimmer5", SwimmerNEnv, _merge(SWIMMER5_CPG), {"n_joints": 5}),
-        Robot("HalfCheetah", HalfCheetahEnv, _merge(HALF_CHEETAH_CPG)),
-        Robot("Ant", AntEnv, ant_cpg, extra_cpg_keys=("gait",)),
+        Robot("Swimmer", SwimmerEnv, _merge(SWIMMER_CPG), SWIMMER_OPEN_LOOP),
+        Robot("Swimmer5", SwimmerNEnv, _merge(SWIMMER5_CPG), SWIMMER5_OPEN_LOOP, {"n_joints": 5}),
+        Robot("HalfCheetah", HalfCheetahEnv, _merge(HALF_CHEETAH_CPG), HALF_CHEETAH_OPEN_LOOP),
+        Robot("Ant", AntEnv, ant_cpg, ANT_OPEN_LOOP, extra_cpg_keys=("gait",)),
     )
 }
 

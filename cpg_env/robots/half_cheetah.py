@@ -11,7 +11,7 @@ from gymnasium.envs.mujoco import half_cheetah_v5
 
 from cpg_env.robots._mujoco import QuietModelMixin
 
-__all__ = ["CHANNELS", "HALF_CHEETAH_CPG", "HalfCheetahEnv"]
+__all__ = ["CHANNELS", "HALF_CHEETAH_CPG", "HALF_CHEETAH_OPEN_LOOP", "HalfCheetahEnv"]
 
 CHANNELS = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 
@@ -34,4 +34,12 @@ HALF_CHEETAH_CPG = {
     "frequency": {"low": 0.5, "high": 3.0},  # Hz
     "phase_shift": {"low": -np.pi, "high": np.pi},  # rad
     "offset": {"low": -0.5, "high": 0.5},  # fraction of the half ctrlrange
+}
+
+# The best of 150 random fixed settings (open-loop return about 1458).
+HALF_CHEETAH_OPEN_LOOP = {
+    "amplitude": 0.44,
+    "frequency": 1.94,
+    "phase_shift": [-2.24, -3.06, -0.42, 1.65, 0.72],
+    "offset": [-0.11, 0.13, -0.01, 0.3, 0.17, 0.2],
 }

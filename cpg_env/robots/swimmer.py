@@ -19,7 +19,14 @@ from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 
 from cpg_env.robots._mujoco import load_model
 
-__all__ = ["SWIMMER5_CPG", "SWIMMER_CPG", "SwimmerNEnv", "swimmer_xml"]
+__all__ = [
+    "SWIMMER5_CPG",
+    "SWIMMER5_OPEN_LOOP",
+    "SWIMMER_CPG",
+    "SWIMMER_OPEN_LOOP",
+    "SwimmerNEnv",
+    "swimmer_xml",
+]
 
 _HEADER = """\
 <mujoco model="swimmer{n}">
@@ -197,3 +204,8 @@ SWIMMER_CPG = {
     "kd": 40.0,  # N m s / rad
 }
 SWIMMER5_CPG = {**SWIMMER_CPG, "amplitude": {"low": 0.0, "high": 1.0}, "kd": 20.0}
+
+# Hand-set travelling waves for the open-loop baseline (values in the units above), found by a
+# grid search over amplitude, frequency and lag: about 354 on Swimmer and 474 on Swimmer5.
+SWIMMER_OPEN_LOOP = {"amplitude": 1.2, "frequency": 0.64, "phase_shift": 0.6, "offset": 0.0}
+SWIMMER5_OPEN_LOOP = {"amplitude": 1.0, "frequency": 0.6, "phase_shift": 1.2, "offset": 0.0}

@@ -1,0 +1,156 @@
+"""PPO training of one config into one run directory, fresh or resumed.
+
+The run directory gets ``config.yaml`` (the resolved config and package versions),
+``model.zip`` with ``vecnormalize.pkl``, ``best_model.zip`` with ``best_vecnormalize.pkl``,
+``checkpoints/``, ``eval/evaluations.npz``, ``monitor/`` CSVs and ``tb/`` TensorBoard logs.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.utils import set_random_seed
+
+from agents.build import make_eval_env, make_model, make_training_env, read_run_config
+from agents.config import ConfigError
+
+__all__ = ["train", "versions"]
+
+PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy")
+
+
+def versions() -> dict[str, str]:
+    """Python and package versions, recorded in every run directory."""
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+class SaveNormalizer(BaseCallback):
+    """Called on a new best model: save the statistics that belong to it."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+
+    def _on_step(self) -> bool:
+        normalizer = self.model.get_vec_normalize_env()
+        if normalizer is not None:
+            normalizer.save(str(self.path))
+        return True
+
+
+def _resume_evaluations(callback: EvalCallback, path: Path) -> None:
+    """Continue the evaluation log and the best score of an earlier session of the run."""
+    if not path.is_file():
+        return
+    with np.load(path) as old:
+        callback.evaluations_timesteps = list(old["timesteps"])
+        callback.evaluations_results = [list(r) for r in old["results"]]
+        callback.evaluations_length = [list(r) for r in old["ep_lengths"]]
+    if callback.evaluations_results:
+        callback.best_mean_reward = max(float(np.mean(r)) for r in callback.evaluations_results)
+
+
+def train(
+    config: dict[str, Any] | None,
+    run_dir: Path,
+    *,
+    resume: bool = False,
+    total_timesteps: int | None = None,
+    progress_bar: bool = True,
+) -> dict[str, Any]:
+    """Train (or, with ``resume``, continue) PPO; return a summary dict.
+
+    A fresh run writes ``config`` to ``run_dir/config.yaml``. A resumed run reads its config
+    from there, loads ``model.zip`` and ``vecnormalize.pkl`` and continues the same timestep
+    counter up to ``total_timesteps`` (default: the config's). Ctrl-C saves the model and its
+    statistics before returning, with ``summary["interrupted"]`` set.
+    """
+    run_dir = Path(run_dir)
+    if resume:
+        config = read_run_config(run_dir)
+        if total_timesteps is not None:
+            config["total_timesteps"] = int(total_timesteps)
+        for name in ("model.zip",) + (("vecnormalize.pkl",) if config["normalize"] else ()):
+            if not (run_dir / name).is_file():
+                raise ConfigError(f"cannot resume {run_dir}: no {name}")
+    else:
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
+        run_dir.mkdir(parents=True, exist_ok=True)
+    record = {**config, "versions": versions()}
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
+
+    set_random_seed(config["seed"])
+    stats = run_dir / "vecnormalize.pkl" if resume and config["normalize"] else None
+    venv = make_training_env(config, monitor_dir=run_dir / "monitor", stats=stats)
+    if resume:
+        model = PPO.load(
+            run_dir / "model.zip",
+            env=venv,
+            device=config["device"],
+            tensorboard_log=str(run_dir / "tb"),
+        )
+    else:
+        model = make_model(config, venv, tensorboard_log=run_dir / "tb")
+
+    n_envs = config["n_envs"]
+    evaluation = EvalCallback(
+        make_eval_env(config, seed=config["seed"] + 10_000),
+        n_eval_episodes=config["eval"]["episodes"],
+        eval_freq=max(config["eval"]["freq"] // n_envs, 1),
+        log_path=str(run_dir / "eval"),
+        best_model_save_path=str(run_dir),
+        callback_on_new_best=SaveNormalizer(run_dir / "best_vecnormalize.pkl"),
+        deterministic=True,
+        verbose=0,
+    )
+    if resume:
+        _resume_evaluations(evaluation, run_dir / "eval" / "evaluations.npz")
+    checkpoints = CheckpointCallback(
+        save_freq=max(config["checkpoint_freq"] // n_envs, 1),
+        save_path=str(run_dir / "checkpoints"),
+        name_prefix="model",
+        save_vecnormalize=config["normalize"],
+    )
+
+    remaining = config["total_timesteps"] - model.num_timesteps
+    start, interrupted = time.perf_counter(), False
+    try:
+        if remaining > 0:
+            model.learn(
+                remaining,
+                callback=[evaluation, checkpoints],
+                progress_bar=progress_bar,
+                reset_num_timesteps=not resume,
+                tb_log_name="PPO",
+            )
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        model.save(run_dir / "model.zip")
+        if config["normalize"]:
+            model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
+        venv.close()
+    return {
+        "run_dir": str(run_dir),
+        "timesteps": int(model.num_timesteps),
+        "wall_time_s": time.perf_counter() - start,
+        "last_eval": None
+        if not evaluation.evaluations_results
+        else float(np.mean(evaluation.evaluations_results[-1])),
+        "interrupted": interrupted,
+    }

@@ -1,0 +1,246 @@
+"""train.py and agents.evaluate end to end, through the real CLIs in subprocesses, tiny budgets."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+TINY = [
+    "--total-timesteps", "256",
+    "--set", "ppo.n_steps=64",
+    "--set", "ppo.batch_size=64",
+    "--set", "eval.freq=128",
+    "--set", "eval.episodes=1",
+    "--set", "checkpoint_freq=128",
+]  # fmt: skip
+
+
+def run(*args: str, timeout: float = 240, **kwargs) -> subprocess.CompletedProcess:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.run(
+        [sys.executable, *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        **kwargs,
+    )
+
+
+def train(config: Path, run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+    done = run("train.py", str(config), "--run-dir", str(run_dir), *TINY, *extra)
+    assert done.returncode == 0, done.stderr
+    return done
+
+
+@pytest.fixture(scope="module")
+def swimmer_run(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("runs") / "swimmer"
+    train(ROOT / "configs" / "swimmer_cpg.yaml", run_dir, "--no-progress")
+    return run_dir
+
+
+def test_there_is_a_config_per_robot_and_twin():
+    names = {c.stem for c in CONFIGS}
+    for robot in ("swimmer", "swimmer5", "halfcheetah", "ant"):
+        assert {f"{robot}_cpg", f"{robot}_raw"} <= names
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
+def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
+    run_dir = tmp_path / "run"
+    done = train(config, run_dir)
+    assert "done: 256 steps" in done.stdout.splitlines()[-1]
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert saved["total_timesteps"] == 256 and saved["ppo"]["n_steps"] == 64
+    assert {"python", "gymnasium", "mujoco", "stable-baselines3", "torch"} <= set(saved["versions"])
+    for name in ("model.zip", "best_model.zip", "eval/evaluations.npz"):
+        assert (run_dir / name).is_file(), name
+    if saved["normalize"]:
+        assert (run_dir / "vecnormalize.pkl").is_file()
+        assert (run_dir / "best_vecnormalize.pkl").is_file()
+    assert list((run_dir / "checkpoints").glob("model_*_steps.zip"))
+    assert list((run_dir / "monitor").glob("*.monitor.csv"))
+    assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
+
+
+def test_evaluate_writes_json_and_is_repeatable(swimmer_run, tmp_path):
+    outs = []
+    for k in range(2):
+        path = tmp_path / f"eval{k}.json"
+        done = run("-m", "agents.evaluate", str(swimmer_run), "--episodes", "2", "--seed", "3",
+                   "--json", str(path))  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        assert "mean" in done.stdout
+        outs.append(json.loads(path.read_text()))
+    assert outs[0] == outs[1]
+    result = outs[0]
+    assert len(result["episodes"]) == 2
+    assert {"return", "length"} <= set(result["episodes"][0])
+    returns = [e["return"] for e in result["episodes"]]
+    assert result["mean_return"] == pytest.approx(np.mean(returns))
+    assert result["std_return"] == pytest.approx(np.std(returns))
+
+
+def test_evaluate_best_stochastic_plot_and_video(swimmer_run, tmp_path):
+    plot, video = tmp_path / "episode.png", tmp_path / "episode.mp4"
+    done = run("-m", "agents.evaluate", str(swimmer_run), "--episodes", "1", "--best",
+               "--stochastic", "--plot", str(plot), "--video", str(video))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert plot.stat().st_size > 10_000
+    assert video.stat().st_size > 10_000
+
+
+def test_resume_continues_the_same_run(tmp_path):
+    import pickle
+
+    from stable_baselines3 import PPO
+
+    run_dir = tmp_path / "run"
+    train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress")
+    first = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
+    done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "512", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert "done: 512 steps" in done.stdout
+    assert PPO.load(run_dir / "model.zip").num_timesteps == 512
+    second = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
+    # continued, not restarted: 256 more steps (and the 4 observations of the new reset)
+    assert second.obs_rms.count == pytest.approx(first.obs_rms.count + 256 + 4)
+    evaluations = np.load(run_dir / "eval" / "evaluations.npz")["timesteps"]
+    assert list(evaluations) == [128, 256, 384, 512]
+
+
+def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
+    from agents.build import load_agent, make_model, make_training_env
+    from agents.config import apply_overrides, load_config
+
+    config = load_config(ROOT / "configs" / "swimmer_cpg.yaml")
+    apply_overrides(config, ["ppo.n_steps=64", "ppo.batch_size=64", "n_envs=2"])
+    venv = make_training_env(config)
+    model = make_model(config, venv)
+    model.learn(256)
+    tmp_path.joinpath("config.yaml").write_text(yaml.safe_dump(config))
+    model.save(tmp_path / "model.zip")
+    venv.save(str(tmp_path / "vecnormalize.pkl"))
+    agent = load_agent(tmp_path)
+    obs = np.random.default_rng(0).normal(size=(20, 20)) * 3
+    expected, _ = model.predict(venv.normalize_obs(obs), deterministic=True)
+    np.testing.assert_array_equal(agent.act(obs), expected)
+    assert not np.array_equal(agent.act(obs), model.predict(obs, deterministic=True)[0])
+
+
+def test_open_loop_baseline_scores_like_a_hand_set_oscillator(tmp_path):
+    path = tmp_path / "open_loop.json"
+    done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--episodes", "2",
+               "--json", str(path))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    result = json.loads(path.read_text())
+    assert result["mean_return"] > 330
+
+
+def test_open_loop_takes_params(tmp_path):
+    path = tmp_path / "open_loop.json"
+    params = "{amplitude: 0.0, frequency: 0.5, phase_shift: 0.0, offset: 0.0}"
+    done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--params", params,
+               "--episodes", "1", "--json", str(path))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert json.loads(path.read_text())["mean_return"] < 50  # no amplitude, hardly any swimming
+
+
+def test_ctrl_c_saves_model_and_statistics(tmp_path):
+    run_dir = tmp_path / "run"
+    cmd = [sys.executable, "train.py", str(ROOT / "configs" / "swimmer_cpg.yaml"),
+           "--run-dir", str(run_dir), "--no-progress", "--total-timesteps", "1000000"]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.time() + 120
+    while not list((run_dir / "tb").glob("PPO_*")) and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert stdout.strip().splitlines()[-1].startswith("interrupted, saved:")
+    assert (run_dir / "model.zip").is_file() and (run_dir / "vecnormalize.pkl").is_file()
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "config.yaml"
+    path.write_text(text)
+    return path
+
+
+BAD_TRAIN = [
+    (lambda p: [str(p / "missing.yaml")], "config file not found"),
+    (lambda p: [str(write(p, "env_id: [unclosed\n"))], "is not valid YAML at line"),
+    (lambda p: [str(write(p, "n_env: 4\n"))], "unknown config key 'n_env'; valid keys: env_id,"),
+    (
+        lambda p: [str(write(p, "ppo: {learning_rat: 1}\n"))],
+        "unknown config key 'ppo.learning_rat'",
+    ),
+    (lambda p: [str(write(p, "eval: {every: 1}\n"))], "unknown config key 'eval.every'"),
+    (lambda p: [str(write(p, "n_envs: four\n"))], "n_envs must be a number, got 'four'"),
+    (lambda p: [str(write(p, "normalize: 3\n"))], "normalize must be true or false, got 3"),
+    (lambda p: [str(write(p, "ppo: {n_steps: 1.5}\n"))], "ppo.n_steps must be an integer"),
+    (lambda p: [str(write(p, "env_id: cpg_env/Snake-v0\n"))], "unknown env_id 'cpg_env/Snake-v0'"),
+    (lambda p: [str(write(p, "vec_env: threads\n"))], "vec_env must be one of dummy, subproc"),
+    (lambda p: [str(write(p, "")), "--set", "seed"], "--set takes key=value, got 'seed'"),
+    (
+        lambda p: [str(write(p, "")), "--set", "ppo.policy_kwargs.activation_fn=swish"],
+        "activation_fn must be one of",
+    ),  # fmt: skip
+    (lambda p: ["--resume", str(p)], "not a run directory (no config.yaml)"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD_TRAIN)
+def test_bad_training_input_gives_one_clear_line(args, message, tmp_path):
+    done = run("train.py", *args(tmp_path), "--run-dir", str(tmp_path / "run"), timeout=60)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], done.stderr
+
+
+def test_existing_run_directory_is_not_overwritten(swimmer_run):
+    done = run("train.py", str(ROOT / "configs" / "swimmer_cpg.yaml"), "--run-dir",
+               str(swimmer_run), timeout=60)  # fmt: skip
+    assert done.returncode == 2 and "run directory exists and is not empty" in done.stderr
+
+
+BAD_EVAL = [
+    (["/nonexistent/run"], "run directory not found: /nonexistent/run"),
+    (["--open-loop", "cpg_env/SwimmerRaw-v0"], "--open-loop needs a CPG robot id"),
+    (
+        ["--open-loop", "cpg_env/Swimmer-v0", "--params", "{amplitude: 9}"],
+        "open-loop params: amplitude must lie in",
+    ),  # fmt: skip
+    (
+        ["--open-loop", "cpg_env/Swimmer-v0", "--params", "{speed: 1}"],
+        "open-loop params: ['speed'] are not learned inputs",
+    ),  # fmt: skip
+    (["--open-loop", "cpg_env/Swimmer-v0", "--params", "[1, 2"], "--params is not valid YAML"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD_EVAL)
+def test_bad_evaluation_input_gives_one_clear_line(args, message):
+    done = run("-m", "agents.evaluate", *args, timeout=60)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], done.stderr
