@@ -196,14 +196,14 @@ class SwimmerNEnv(SwimmerEnv):
 # large; mu and a trade how fast targets are reached against how smooth the commands are.
 SWIMMER_CPG = {
     "mode": "position",
-    "amplitude": {"low": 0.0, "high": 1.2},  # rad
+    "amplitude": {"low": 0.0, "high": 1.5},  # rad
     "frequency": {"low": 0.1, "high": 1.2},  # Hz
     "phase_shift": {"low": -np.pi, "high": np.pi},  # rad, phi_i - phi_(i+1), head to tail
     "offset": {"low": -0.5, "high": 0.5},  # rad
     "kp": 400.0,  # N m / rad
     "kd": 40.0,  # N m s / rad
 }
-SWIMMER5_CPG = {**SWIMMER_CPG, "amplitude": {"low": 0.0, "high": 1.0}, "kd": 20.0}
+SWIMMER5_CPG = {**SWIMMER_CPG, "amplitude": {"low": 0.0, "high": 1.3}, "kd": 20.0}
 
 # Hand-set travelling waves for the open-loop baseline (values in the units above), found by a
 # grid search over amplitude, frequency and lag: about 354 on Swimmer and 474 on Swimmer5.
