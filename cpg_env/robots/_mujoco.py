@@ -99,17 +99,21 @@ def set_total_mass(model: mujoco.MjModel, total_mass: float) -> None:
 
 
 class QuietModelMixin:
-    """For Gymnasium ``MujocoEnv`` subclasses: compile ``self.fullpath`` with :func:`load_model`.
+    """For Gymnasium ``MujocoEnv`` subclasses: compile the model with :func:`load_model`.
 
     Put it before the env class in the bases; everything else about the env is unchanged.
+    The MJCF is ``self.fullpath`` unless a subclass's ``_mjcf()`` returns other text or path.
     """
 
     fullpath: str
     width: int
     height: int
 
+    def _mjcf(self) -> str:
+        return self.fullpath
+
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = load_model(self.fullpath)
+        model = load_model(self._mjcf())
         # As MujocoEnv does: grow, never shrink, the offscreen framebuffer to the render size.
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)

@@ -12,12 +12,11 @@ from __future__ import annotations
 import numbers
 from typing import Any
 
-import mujoco
 import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 
-from cpg_env.robots._mujoco import load_model
+from cpg_env.robots._mujoco import QuietModelMixin
 
 __all__ = [
     "SWIMMER5_CPG",
@@ -106,87 +105,33 @@ def swimmer_xml(n_joints: int) -> str:
     return "".join(parts)
 
 
-class SwimmerNEnv(SwimmerEnv):
+class SwimmerNEnv(QuietModelMixin, SwimmerEnv):
     """Gymnasium's ``Swimmer-v5`` with ``n_joints`` actuated joints instead of 2.
 
-    Everything but the model is inherited from ``SwimmerEnv``: the observation is
-    ``qpos[2:]`` (or all of ``qpos``) followed by ``qvel``, of size ``2 * n_joints + 4`` (or
-    ``+ 6``); the reward is ``forward_reward_weight * x_velocity - ctrl_cost_weight *
-    sum(action**2)``; the action space is ``Box(-1, 1, (n_joints,))``. The model is compiled
-    from :func:`swimmer_xml` in memory. Episodes never terminate; wrap the env in
-    ``gymnasium.wrappers.TimeLimit`` (``Swimmer-v5`` uses 1000 steps) to truncate them.
+    Everything but the model is inherited from ``SwimmerEnv`` (every keyword of it is taken):
+    the observation is ``qpos[2:]`` followed by ``qvel``, of size ``2 * n_joints + 4``; the
+    reward is ``forward_reward_weight * x_velocity - ctrl_cost_weight * sum(action**2)``; the
+    action space is ``Box(-1, 1, (n_joints,))``. The model is compiled from
+    :func:`swimmer_xml` in memory. Episodes never terminate; ``gymnasium.make`` truncates them
+    at 1000 steps, as for ``Swimmer-v5``.
+
+    Raises:
+        TypeError: If ``n_joints`` is not an integer, or ``xml_file`` is given.
+        ValueError: If ``n_joints`` is less than 1.
     """
 
-    def __init__(
-        self,
-        n_joints: int = 5,
-        frame_skip: int = 4,
-        default_camera_config: dict[str, float] | None = None,
-        forward_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 1e-4,
-        reset_noise_scale: float = 0.1,
-        exclude_current_positions_from_observation: bool = True,
-        **kwargs: Any,
-    ) -> None:
-        """Creates the environment.
-
-        Args:
-            n_joints: Number of actuated hinges (the swimmer has ``n_joints + 1`` links).
-            frame_skip: MuJoCo steps per environment step (``dt = 0.01 * frame_skip``).
-            default_camera_config: Camera configuration for rendering.
-            forward_reward_weight: Weight of the forward-velocity reward.
-            ctrl_cost_weight: Weight of the control cost.
-            reset_noise_scale: Half-width of the uniform noise added to the initial state.
-            exclude_current_positions_from_observation: Whether to drop the x and y
-                coordinates of the torso from the observation.
-            **kwargs: Passed on to ``MujocoEnv`` (``render_mode``, ``width``, ``height``,
-                ``camera_id``, ``camera_name``, ``max_geom``, ``visual_options``).
-
-        Raises:
-            TypeError: If ``n_joints`` is not an integer, or ``xml_file`` is given.
-            ValueError: If ``n_joints`` is less than 1.
-        """
+    def __init__(self, n_joints: int = 5, **kwargs: Any) -> None:
         if "xml_file" in kwargs:
             raise TypeError("SwimmerNEnv builds its own model; xml_file is not accepted")
         self._xml = swimmer_xml(n_joints)
         self.n_joints = int(n_joints)
-        super().__init__(
-            # MujocoEnv requires an existing file path; the model is compiled from self._xml
-            # instead (see _initialize_simulation).
-            xml_file="swimmer.xml",
-            frame_skip=frame_skip,
-            default_camera_config=default_camera_config,
-            forward_reward_weight=forward_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            **kwargs,
-        )
-        # Record our own constructor arguments for pickling (SwimmerEnv recorded its own).
-        utils.EzPickle.__init__(
-            self,
-            n_joints=n_joints,
-            frame_skip=frame_skip,
-            default_camera_config=default_camera_config,
-            forward_reward_weight=forward_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            **kwargs,
-        )
-        self.fullpath = None
+        # MujocoEnv wants an existing file; the model is compiled from self._xml instead.
+        super().__init__(xml_file="swimmer.xml", **kwargs)
+        # Pickle as this class's own constructor call (SwimmerEnv recorded its own).
+        utils.EzPickle.__init__(self, n_joints=n_joints, **kwargs)
 
-    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        """Compiles the swimmer from its MJCF text (called by ``MujocoEnv.__init__``).
-
-        Returns:
-            The model and a fresh data object for it.
-        """
-        model = load_model(self._xml)
-        # As MujocoEnv does: grow, never shrink, the offscreen framebuffer to the render size.
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
-        return model, mujoco.MjData(model)
+    def _mjcf(self) -> str:
+        return self._xml
 
 
 # CPG settings of the swimmers (CPGAction kwargs). Position mode: with these PD gains a hand-set
