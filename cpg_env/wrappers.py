@@ -324,7 +324,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             >>> import gymnasium as gym, cpg_env
             >>> env = gym.make("cpg_env/Swimmer-v0")
             >>> action_for = env.get_wrapper_attr("action_for")
-            >>> action_for(amplitude=0.9, frequency=0.65, phase_shift=np.pi / 4, offset=0.0)
+            >>> action_for(amplitude=1.125, frequency=0.65, phase_shift=np.pi / 4, offset=0.0)
             array([0.5 , 0.5 , 0.  , 0.25, 0.  , 0.  ], dtype=float32)
         """
         learned = {name: (low, high) for name, _, low, high in self.action_layout}
