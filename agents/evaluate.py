@@ -26,12 +26,19 @@ from agents.config import ConfigError
 __all__ = ["evaluate", "main"]
 
 
+def channel_actuators(env) -> np.ndarray:
+    """Actuator indices in channel order (the CPG's), or in actuator order for a raw robot."""
+    try:
+        return env.get_wrapper_attr("actuators")
+    except AttributeError:
+        return np.arange(env.unwrapped.model.nu)
+
+
 def run_episode(env, agent, seed: int, deterministic: bool, frames: list | None = None) -> dict:
     """One episode; returns its numbers and, for plots, its command and joint traces."""
     obs, _ = env.reset(seed=seed)
     robot = env.unwrapped
-    model = robot.model
-    joints = model.jnt_qposadr[model.actuator_trnid[:, 0]]
+    joints = robot.model.jnt_qposadr[robot.model.actuator_trnid[channel_actuators(env), 0]]
     frame_skip = robot.frame_skip
     total, length, speeds, commands, targets, angles = 0.0, 0, [], [], [], []
     done = False
@@ -108,8 +115,10 @@ def plot_episode(trace: dict[str, np.ndarray], env, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    dt_physics = env.unwrapped.model.opt.timestep
-    dt_env = env.unwrapped.dt
+    model = env.unwrapped.model
+    order = channel_actuators(env)
+    names = [model.joint(int(model.actuator_trnid[i, 0])).name for i in order]
+    dt_physics, dt_env = model.opt.timestep, env.unwrapped.dt
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5), dpi=80, sharex=True)
     if trace["targets"].size:
         top.plot(dt_physics * np.arange(len(trace["targets"])), trace["targets"], lw=1)
@@ -119,6 +128,7 @@ def plot_episode(trace: dict[str, np.ndarray], env, path: Path) -> None:
         top.set_ylabel("motor command")
     bottom.plot(dt_env * np.arange(1, len(trace["angles"]) + 1), trace["angles"], lw=1)
     bottom.set(xlabel="time (s)", ylabel="joint angle (rad)")
+    bottom.legend(names, loc="upper right", ncols=min(len(names), 8), fontsize=7)
     top.set_title(env.spec.id if env.spec else "episode")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
