@@ -1,7 +1,8 @@
 """CPG versus raw actions under PPO: learning curves, measured fresh at fixed checkpoints.
 
     python benchmarks/learning.py [--robots swimmer swimmer5 halfcheetah ant] [--seeds 0 1 2]
-        [--checkpoints 50000 100000 200000] [--jobs 2] [--out benchmarks/results]
+        [--checkpoints 50000 100000 200000] [--variants cpg raw] [--jobs 2]
+        [--out benchmarks/results]
     python benchmarks/learning.py --report
 
 For every robot, variant (configs/<robot>_cpg.yaml, configs/<robot>_raw.yaml) and seed, PPO
@@ -109,7 +110,7 @@ def run_open_loop(robot: str, out: Path, episodes: int) -> None:
 def run_all(args: argparse.Namespace) -> None:
     for robot in args.robots:
         run_open_loop(robot, args.out, args.episodes)
-    jobs = [(r, v, s) for r in args.robots for s in args.seeds for v in ("cpg", "raw")]
+    jobs = [(r, v, s) for r in args.robots for s in args.seeds for v in args.variants]
     running: list[subprocess.Popen] = []
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     for robot, variant, seed in jobs:
@@ -231,6 +232,7 @@ def main() -> None:
     parser.add_argument("--robots", nargs="+", choices=ROBOTS, default=list(ROBOTS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--checkpoints", nargs="+", type=int, default=[50_000, 100_000, 200_000])
+    parser.add_argument("--variants", nargs="+", choices=("cpg", "raw"), default=["cpg", "raw"])
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=2, help="training runs at a time")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")

@@ -356,8 +356,9 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             applied[:] = force
         mujoco.mj_rnePostConstraint(model, data)
 
-    def _observation(self, obs: np.ndarray) -> np.ndarray:
-        n, z, f = self.n_channels, self.cpg.state[0], self._features
+    def _observation(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The robot's observation followed by the CPG features of the state ``z``."""
+        n, f = self.n_channels, self._features
         np.sin(z[:n], out=f[:n])
         np.cos(z[:n], out=f[n : 2 * n])
         np.multiply(z[n:], self._feature_scale, out=f[2 * n :])
@@ -389,8 +390,8 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         info["reward_ctrl"] = -ctrl_cost
         info["joint_command"] = self._forces.copy()
         info["cpg_output"] = x
-        info["cpg_state"] = self.cpg.state[0]
-        return self._observation(obs), reward, terminated, truncated, info
+        info["cpg_state"] = state = self.cpg.state[0]
+        return self._observation(obs, state), reward, terminated, truncated, info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -400,5 +401,5 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             phase = self._init_phase
         self.cpg.set_inputs(self._u0, validate=False)
         self.cpg.reset(phase, at_rest=True)
-        info["cpg_state"] = self.cpg.state[0]
-        return self._observation(obs), info
+        info["cpg_state"] = state = self.cpg.state[0]
+        return self._observation(obs, state), info
