@@ -5,7 +5,8 @@
     python -m agents.evaluate --open-loop ENV_ID [--params YAML] [--episodes N] [--json PATH]
 
 Deterministic actions by default. Prints a table (return, episode length, forward speed, mean
-|change of the applied joint command| per physics step) and writes JSON with ``mean_return``,
+|change| and mean |second difference| of the applied joint commands per physics step) and
+writes JSON with ``mean_return``,
 ``std_return`` and one entry per episode. Same seed, same numbers.
 """
 
@@ -62,6 +63,8 @@ def run_episode(env, agent, seed: int, deterministic: bool, frames: list | None 
         "length": length,
         "forward_speed": float(np.nanmean(speeds)),
         "command_change": float(np.abs(np.diff(commands, axis=0)).mean()),
+        # Second difference: zero for a command that changes at a steady rate, large at jumps.
+        "command_jerk": float(np.abs(np.diff(commands, n=2, axis=0)).mean()),
         "_trace": {"commands": commands, "targets": np.array(targets), "angles": np.array(angles)},
     }
 
@@ -104,6 +107,7 @@ def evaluate(
         "mean_length": float(np.mean([r["length"] for r in results])),
         "mean_forward_speed": float(np.mean([r["forward_speed"] for r in results])),
         "mean_command_change": float(np.mean([r["command_change"] for r in results])),
+        "mean_command_jerk": float(np.mean([r["command_jerk"] for r in results])),
         "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
     }
 
@@ -142,15 +146,19 @@ def print_table(result: dict[str, Any], source: str) -> None:
         f"{source}: {result['env_id']}, {len(rows)} episodes, seed {result['seed']}, "
         f"{'deterministic' if result['deterministic'] else 'stochastic'}"
     )
-    print(f"{'episode':>8}{'return':>12}{'length':>8}{'speed':>9}{'|dcmd|/step':>13}")
+    print(
+        f"{'episode':>8}{'return':>12}{'length':>8}{'speed':>9}{'|dcmd|/step':>13}"
+        f"{'|d2cmd|/step':>14}"
+    )
     for k, r in enumerate(rows):
         print(
             f"{k:>8}{r['return']:>12.1f}{r['length']:>8}{r['forward_speed']:>9.3f}"
-            f"{r['command_change']:>13.4f}"
+            f"{r['command_change']:>13.4f}{r['command_jerk']:>14.5f}"
         )
     print(
         f"{'mean':>8}{result['mean_return']:>12.1f}{result['mean_length']:>8.0f}"
         f"{result['mean_forward_speed']:>9.3f}{result['mean_command_change']:>13.4f}"
+        f"{result['mean_command_jerk']:>14.5f}"
     )
     print(f"{'std':>8}{result['std_return']:>12.1f}")
 

@@ -89,6 +89,20 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
                                       "mean_forward_speed", "mean_command_change")},
         })  # fmt: skip
         print(f"{robot} {variant} s{seed} {checkpoint}: {result['mean_return']:.1f}", flush=True)
+    write_final(run_dir, out, episodes)
+
+
+def write_final(run_dir: Path, out: Path, episodes: int) -> None:
+    """Evaluate a run's final model once more, keeping every number (smoothness included)."""
+    from agents.build import load_agent
+    from agents.evaluate import evaluate
+
+    path = out / "final" / f"{run_dir.name}.json"
+    if path.is_file() or not (run_dir / "model.zip").is_file():
+        return
+    result = evaluate(load_agent(run_dir), episodes=episodes, seed=EVAL_SEED)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1))
 
 
 def run_open_loop(robot: str, out: Path, episodes: int) -> None:
@@ -146,6 +160,17 @@ def _aggregate(records: list[dict]) -> dict[int, dict]:
     return out
 
 
+def _final_smoothness(out: Path, robot: str, variant: str) -> tuple[float, float, int] | None:
+    import numpy as np
+
+    finals = [json.loads(p.read_text()) for p in out.glob(f"final/{robot}_{variant}__s*.json")]
+    if not finals:
+        return None
+    change = float(np.mean([f["mean_command_change"] for f in finals]))
+    jerk = float(np.mean([f["mean_command_jerk"] for f in finals]))
+    return change, jerk, len(finals)
+
+
 def report(out: Path) -> str:
     """Markdown for docs/benchmarks.md, and one learning-curve PNG per robot in docs/."""
     import matplotlib
@@ -181,16 +206,21 @@ def report(out: Path) -> str:
             raw_final = curves["raw"][raw_final_step]["mean"]
             reach = [s for s in sorted(curves["cpg"]) if curves["cpg"][s]["mean"] >= raw_final]
             reached = f"{reach[0]:,} steps" if reach else "not within the budget"
-            cpg_final_step = max(curves["cpg"])
-            cpg_change = curves["cpg"][cpg_final_step]["change"]
-            raw_change = curves["raw"][raw_final_step]["change"]
             lines += [
                 "",
                 f"Steps for CPG-PPO to reach raw PPO's final return ({raw_final:.1f} at "
-                f"{raw_final_step:,}): {reached}. Mean |change of applied command| per physics "
-                f"step of the final policies: CPG {cpg_change:.4f}, raw {raw_change:.4f} "
-                f"({raw_change / max(cpg_change, 1e-12):.1f}x less with the CPG).",
+                f"{raw_final_step:,}): {reached}.",
             ]
+            smooth = {v: _final_smoothness(out, robot, v) for v in ("cpg", "raw")}
+            if smooth["cpg"] and smooth["raw"]:
+                (c1, c2, nc), (r1, r2, nr) = smooth["cpg"], smooth["raw"]
+                lines += [
+                    "",
+                    f"Applied joint commands of the final policies, per physics step (mean over "
+                    f"{nc} CPG and {nr} raw runs): |change| CPG {c1:.4f}, raw {r1:.4f} "
+                    f"({r1 / c1:.1f}x less with the CPG); |second difference| CPG {c2:.5f}, "
+                    f"raw {r2:.5f} ({r2 / c2:.1f}x less).",
+                ]
         lines += ["", f"![{robot} learning curves](learning_{robot}.png)", ""]
 
         fig, ax = plt.subplots(figsize=(6, 3.5), dpi=80)
@@ -238,10 +268,17 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     parser.add_argument("--report", action="store_true", help="only write docs from results")
     parser.add_argument(
+        "--final", action="store_true", help="evaluate every run's final model, then report"
+    )
+    parser.add_argument(
         "--job", nargs=3, metavar=("ROBOT", "VARIANT", "SEED"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
-    if args.report:
+    if args.final:
+        for run_dir in sorted((args.out / "runs").iterdir()):
+            write_final(run_dir, args.out, args.episodes)
+        write_report(args.out)
+    elif args.report:
         write_report(args.out)
     elif args.job:
         robot, variant, seed = args.job
