@@ -124,7 +124,8 @@ def run_open_loop(robot: str, out: Path, episodes: int) -> None:
 def run_all(args: argparse.Namespace) -> None:
     for robot in args.robots:
         run_open_loop(robot, args.out, args.episodes)
-    jobs = [(r, v, s) for r in args.robots for s in args.seeds for v in args.variants]
+    # Seed by seed, so that an interrupted benchmark has every robot at the first seeds.
+    jobs = [(r, v, s) for s in args.seeds for r in args.robots for v in args.variants]
     running: list[subprocess.Popen] = []
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     for robot, variant, seed in jobs:
