@@ -1,5 +1,12 @@
-# HalfCheetah-v5 under CPG control (torque mode), PPO as for the raw twin.
+# HalfCheetah-v5 under CPG control (torque mode). PPO as RL Zoo's HalfCheetah set for the raw
+# twin, but a 5x larger learning rate and a larger initial action noise; faster CPG rates and a
+# higher frequency range. With the raw twin's PPO settings unchanged, CPG-PPO stayed near its
+# starting gait (1088 at 200k, docs/benchmarks.md).
 env_id: cpg_env/HalfCheetah-v0
+env_kwargs:
+  mu: 5.0
+  a: 20.0
+  frequency: {low: 1.0, high: 4.0}
 n_envs: 1
 normalize: true
 total_timesteps: 1000000
@@ -7,7 +14,7 @@ ppo:
   n_steps: 512
   batch_size: 64
   gamma: 0.98
-  learning_rate: 2.0633e-5
+  learning_rate: 1.0e-4
   ent_coef: 0.000401762
   clip_range: 0.1
   n_epochs: 20
@@ -15,7 +22,7 @@ ppo:
   max_grad_norm: 0.8
   vf_coef: 0.58096
   policy_kwargs:
-    log_std_init: -2
+    log_std_init: -1
     ortho_init: false
     activation_fn: relu
     net_arch: {pi: [256, 256], vf: [256, 256]}
