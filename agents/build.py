@@ -105,6 +105,7 @@ class Agent:
 
     def __init__(self, model: PPO, normalizer: VecNormalize | None, config: dict[str, Any]):
         self.model, self.normalizer, self.config = model, normalizer, config
+        self.env_id, self.env_kwargs = config["env_id"], config["env_kwargs"]
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         if self.normalizer is not None:

@@ -80,8 +80,7 @@ def evaluate(
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results."""
     import gymnasium as gym
 
-    env_id = agent.config["env_id"] if hasattr(agent, "config") else agent.env_id
-    env_kwargs = agent.config["env_kwargs"] if hasattr(agent, "config") else agent.env_kwargs
+    env_id, env_kwargs = agent.env_id, agent.env_kwargs
     if video is not None:
         os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering
         env_kwargs = {**env_kwargs, "render_mode": "rgb_array"}

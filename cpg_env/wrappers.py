@@ -139,7 +139,6 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         if amplitude is None or frequency is None:
             raise ValueError("amplitude and frequency must be given (a value or {low, high})")
         self.mode = mode
-        self._robot = robot
         model = robot.model
         self._model, self._data = model, robot.data
         self._frame_skip = int(robot.frame_skip)
@@ -234,12 +233,12 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         if not (isinstance(init_phase, str) and init_phase == "random"):
             self._init_phase = self._values("init_phase", init_phase, n)
 
-        ctrl_range = model.actuator_ctrlrange[self.actuators].copy()
         if mode == "position":
             self._make_servos(model, kp, kd)
         else:
             if not np.all(model.actuator_ctrllimited[self.actuators]):
                 raise ValueError("torque mode needs ctrllimited actuators (a ctrlrange to scale)")
+            ctrl_range = model.actuator_ctrlrange[self.actuators]
             self._ctrl_mid = ctrl_range.mean(axis=1)
             self._ctrl_half = (ctrl_range[:, 1] - ctrl_range[:, 0]) / 2
 
