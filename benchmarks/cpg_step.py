@@ -4,7 +4,8 @@
 
 Prints microseconds per call (best of repeats) and the ratios the CPG-core issue asks for:
 single CPG vs the reference's explicit Euler update (n = 5 and n = 8), and a batch of 1024
-CPGs x 8 channels per call vs looping the single CPG 1024 times.
+CPGs x 8 channels per call vs looping the single CPG 1024 times. The batch's torch kernels run
+on ``--threads`` threads (default 1, the single CPG's one core: a per-core comparison).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import math
 import timeit
 
 import numpy as np
+import torch
 
 from cpg_env import CPG
 
@@ -63,7 +65,9 @@ def per_call(obj, number: int, repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads for the batch")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
 
     print(f"{'case':<44}{'us/call':>10}{'ratio':>10}")
     for n in (5, 8):
@@ -77,7 +81,7 @@ def main() -> None:
     batched = per_call(make_cpg(8, batch_size=batch), 500, args.repeats)
     print(f"{f'single CPG n=8, looped {batch} times':<44}{single * batch * 1e6:>10.1f}")
     print(
-        f"{f'batch of {batch} CPGs x 8, one call':<44}{batched * 1e6:>10.1f}"
+        f"{f'batch of {batch} CPGs x 8, one call ({args.threads} thr)':<44}{batched * 1e6:>10.1f}"
         f"{single * batch / batched:>9.1f}x"
     )
 

@@ -1,8 +1,12 @@
 """The Central Pattern Generator: coupled phase oscillators with smooth amplitudes and offsets.
 
-Pure NumPy. The network is linear in its state while its inputs are held, so one update is one
-precomputed affine map, exact for any step length. See the README's CPG section for the
-equations as implemented and the errata of the document they come from.
+The network is linear in its state while its inputs are held, so one update is one precomputed
+affine map, exact for any step length. See the README's CPG section for the equations as
+implemented and the errata of the document they come from.
+
+NumPy throughout, with one exception: a batch (``batch_size=...``) takes its sines from torch,
+whose float64 ``sin`` is vectorised (NumPy's is not: about 15x slower on 8192 values), and
+its amplitude step from one fused torch ``addcmul``. torch is imported only when a batch is made.
 """
 
 from __future__ import annotations
@@ -168,33 +172,91 @@ class CPG:
             arr.setflags(write=False)
 
         n, m = self.n, self.m
-        # Inputs u = [omega | dp | R | offset]; state z = [phi | r | delta | r' | delta'].
-        # One buffer [z | u] so that a rollout is a single matrix product.
-        self._zu = np.zeros((self._rows, 8 * n + m))
-        self._z = self._zu[:, : 5 * n]
-        self._u = self._zu[:, 5 * n :]
-        self._omega = self._u[:, :n]
-        self._dp = self._u[:, n : n + m]
-        self._R = self._u[:, n + m : 2 * n + m]
-        self._offset = self._u[:, 2 * n + m :]
-        self._phi = self._z[:, :n]
-        self._r = self._z[:, n : 2 * n]
-        self._delta = self._z[:, 2 * n : 3 * n]
-        self._r_dot = self._z[:, 3 * n : 4 * n]
-        self._delta_dot = self._z[:, 4 * n :]
-        self._tmp = np.empty((self._rows, 5 * n))
-        self._MT, self._NT = self._transition(self.dt)
+        # Amplitude and offset rates lam = rate / 2 (the double root of their dynamics), and
+        # kappa = lam * dt: the state stores h = dt * y' + kappa * y instead of y' (see
+        # _transition), in which one exact step is y <- d (y + h) + c, h <- d h + c'.
+        self._lam = np.concatenate([self.a, self.b]) / 2.0
+        self._kappa = self._lam * self.dt
+        self._kappa_col = self._kappa[:, None]
+        # [phi | y | y'] = T [phi | y | h]: y' = (h - kappa y) / dt.
+        self._to_physical = np.eye(5 * n)
+        self._to_physical[3 * n :, 3 * n :] /= self.dt
+        self._to_physical[3 * n :, n : 3 * n] = np.diag(-self._kappa / self.dt)
+        # Inputs u = [omega | dp | R | offset]; state z = [phi | r | delta | h_r | h_delta].
+        # Channel-major: one column per CPG of the batch, so every block below is a contiguous
+        # (size, rows) array, and [z | u] is one buffer so that a rollout is a single product.
+        self._zu = np.zeros((8 * n + m, self._rows))
+        self._z = self._zu[: 5 * n]
+        self._u = self._zu[5 * n :]
+        self._omega = self._u[:n]
+        self._dp = self._u[n : n + m]
+        self._R = self._u[n + m : 2 * n + m]
+        self._offset = self._u[2 * n + m :]
+        self._phi = self._z[:n]
+        self._y = self._z[n : 3 * n]  # [r | delta]
+        self._r = self._z[n : 2 * n]
+        self._delta = self._z[2 * n : 3 * n]
+        self._h = self._z[3 * n :]
+        self._M, self._N = self._transition(self.dt)
         self._rollouts: dict[int, np.ndarray] = {}
-        self._c = np.zeros((self._rows, 5 * n))
+        self._c = np.zeros((5 * n, self._rows))
+        self._tmp = np.empty((5 * n, self._rows))
         self._dirty = True
         self._updates = 0
         self._next_wrap = _WRAP_EVERY
+        if self.batch_size is not None:
+            self._init_batch_kernel()
 
         self.set_freq(omega)
         self.set_amp(R)
         self.set_phase_shift(np.zeros(m) if dp is None else dp)
         self.set_offset(np.zeros(n) if offset is None else offset)
         self.reset(init_phi)
+
+    def _init_batch_kernel(self) -> None:
+        """Structured update for batches: the phase block, then 2n decoupled 2x2 blocks.
+
+        The dense product ``M @ z`` spends most of its work on zeros; for a batch the update
+        is the (n, n) phase product plus two elementwise passes, and the sines come from torch
+        (vectorised float64, unlike NumPy's). torch views share memory with the NumPy buffers.
+        """
+        import torch  # only batches need it; importing it costs about 2 s
+
+        n = self.n
+        self._torch = torch
+        self._P = np.ascontiguousarray(self._M[:n, :n])
+        decay = np.exp(-self._lam * self.dt)
+        self._t_W = torch.from_numpy(self._z[n:])  # [y | h]
+        self._t_C = torch.from_numpy(self._c[n:])
+        self._t_D = torch.from_numpy(np.concatenate([decay, decay])[:, None])
+        self._phi_next = self._tmp[:n]
+        self._c_phi = self._c[:n]
+        self._t_phi = torch.from_numpy(self._phi)
+        self._sin_phi = np.empty((n, self._rows))
+        self._t_sin_phi = torch.from_numpy(self._sin_phi)
+
+    def __getstate__(self) -> dict:
+        """Pickling and ``copy.deepcopy``: the settings and the one buffer; views are rebuilt."""
+        return {
+            "settings": dict(
+                n=self.n,
+                mu=self.mu,
+                a=self.a,
+                b=self.b,
+                dt=self.dt,
+                coupling=self.pairs,
+                batch_size=self.batch_size,
+            ),
+            "zu": self._zu.copy(),
+            "updates": self._updates,
+            "next_wrap": self._next_wrap,
+        }
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(R=0.0, omega=0.0, **state["settings"])
+        self._zu[...] = state["zu"]
+        self._updates = state["updates"]
+        self._next_wrap = state["next_wrap"]
 
     # ---------------------------------------------------------------- validation
     def _shape_text(self, size: int) -> str:
@@ -227,26 +289,24 @@ class CPG:
             raise ValueError(f"{name} must be > 0, got {arr.min()}")
         return arr
 
-    def _rows_of(self, name: str, value, size: int) -> np.ndarray:
-        """A per-channel input, as a new (rows, size) array."""
+    def _columns(self, name: str, value, size: int) -> np.ndarray:
+        """A per-channel input in the internal (size, rows) layout, one column per CPG."""
         arr = self._as_array(name, value)
         if arr.ndim == 0 or arr.shape in ((size,), (size, 1)):
             self._finite(name, arr.reshape(-1) if arr.ndim else arr)
-            return np.broadcast_to(arr.reshape(-1), (self._rows, size))
+            return np.broadcast_to(arr.reshape(-1, 1), (size, self._rows))
         if self.batch_size is None or arr.shape != (self.batch_size, size):
             raise ValueError(f"{name} must be {self._shape_text(size)}, got shape {arr.shape}")
         self._finite(name, arr)
-        return arr
+        return arr.T
 
     def _shaped(self, arr: np.ndarray) -> np.ndarray:
-        """Internal (rows, k) array in the caller's convention, as a copy."""
-        if self.batch_size is None:
-            return arr.reshape(-1, 1).copy()
-        return arr.copy()
+        """Internal (k, rows) array in the caller's convention, (k, 1) or (batch_size, k)."""
+        return arr.copy() if self.batch_size is None else arr.T.copy()
 
     # ---------------------------------------------------------------- exact transition
     def _transition(self, duration: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact map over ``duration``: z_next = z @ MT + u @ NT (transposed for row vectors)."""
+        """Exact map over ``duration``: ``z_next = M @ z + N @ u``."""
         n, m = self.n, self.m
         # Phase: phi' = A phi + omega + diag(mu) B dp with A = -diag(mu) B B^T. A is similar to
         # the symmetric S = -M^(1/2) B B^T M^(1/2), so expm follows from one eigh.
@@ -260,35 +320,30 @@ class CPG:
         E = left @ (np.exp(lam * duration)[:, None] * right)
         F = left @ ((duration * _phi1(lam * duration))[:, None] * right)
 
-        # Amplitude and offset: y'' = lam^2 (Y - y) - 2 lam y' with lam = rate / 2; the double
-        # root gives the closed form below (e = y - Y, v = y').
-        lam_y = np.concatenate([self.a, self.b]) / 2.0
-        decay = np.exp(-lam_y * duration)
-        p = (1.0 + lam_y * duration) * decay
-        q = duration * decay
-        s = -(lam_y**2) * duration * decay
-        w = (1.0 - lam_y * duration) * decay
-
+        # Amplitude and offset: y'' = lam^2 (Y - y) - 2 lam y'. With g = y' + lam y this is
+        # g' = -lam g + lam^2 Y and y' = g - lam y: a Jordan block with the double root -lam,
+        # solved in closed form (D = exp(-lam t)). The state holds h = dt g.
+        lam_y, kappa = self._lam, self._kappa
+        D = np.exp(-lam_y * duration)
         M = np.zeros((5 * n, 5 * n))
         N = np.zeros((5 * n, 3 * n + m))
         M[:n, :n] = E
         N[:n, :n] = F
         N[:n, n : n + m] = F @ (self.mu[:, None] * Bm)
         y = np.arange(n, 3 * n)
-        v = y + 2 * n
+        h = y + 2 * n
         u_y = np.arange(n + m, 3 * n + m)
-        M[y, y] = p
-        M[y, v] = q
-        M[v, y] = s
-        M[v, v] = w
-        N[y, u_y] = 1.0 - p
-        N[v, u_y] = -s
-        return np.ascontiguousarray(M.T), np.ascontiguousarray(N.T)
+        M[y, y] = D
+        M[y, h] = (duration / self.dt) * D
+        M[h, h] = D
+        N[y, u_y] = 1.0 - D - lam_y * duration * D
+        N[h, u_y] = kappa * (1.0 - D)
+        return M, N
 
     # ---------------------------------------------------------------- inputs
     def set_amp(self, R) -> None:
         """Set new target amplitudes (>= 0)."""
-        arr = self._rows_of("R", R, self.n)
+        arr = self._columns("R", R, self.n)
         if np.any(arr < 0):
             raise ValueError(f"R must be >= 0, got {arr.min()}")
         self._R[...] = arr
@@ -296,17 +351,17 @@ class CPG:
 
     def set_freq(self, omega) -> None:
         """Set new frequencies in rad per unit time."""
-        self._omega[...] = self._rows_of("omega", omega, self.n)
+        self._omega[...] = self._columns("omega", omega, self.n)
         self._dirty = True
 
     def set_phase_shift(self, dp) -> None:
         """Set new phase shifts, one per coupled pair: the settled ``phi_i - phi_j``."""
-        self._dp[...] = self._rows_of("dp", dp, self.m)
+        self._dp[...] = self._columns("dp", dp, self.m)
         self._dirty = True
 
     def set_offset(self, offset) -> None:
         """Set new target offsets."""
-        self._offset[...] = self._rows_of("offset", offset, self.n)
+        self._offset[...] = self._columns("offset", offset, self.n)
         self._dirty = True
 
     @property
@@ -338,7 +393,7 @@ class CPG:
             if np.any(arr[..., self.input_slices["R"]] < 0):
                 raise ValueError("u: the amplitudes R must be >= 0")
             u = arr
-        self._u[...] = u
+        self._u[...] = u[:, None] if u.ndim == 1 else u.T
         self._dirty = True
 
     # ---------------------------------------------------------------- state
@@ -348,35 +403,44 @@ class CPG:
         Amplitudes and offset states start at their targets, or at zero with ``at_rest=True``
         (a robot then starts still and ramps up smoothly).
         """
-        phi = self._rows_of("init_phi", 0.0 if init_phi is None else init_phi, self.n)
+        phi = self._columns("init_phi", 0.0 if init_phi is None else init_phi, self.n)
         self._phi[...] = phi
         self._r[...] = 0.0 if at_rest else self._R
         self._delta[...] = 0.0 if at_rest else self._offset
-        self._r_dot[...] = 0.0
-        self._delta_dot[...] = 0.0
+        np.multiply(self._kappa_col, self._y, out=self._h)  # y' = 0
         self._wrap()
 
     def _wrap(self) -> None:
-        self._phi -= TWO_PI * np.floor(self._phi[:, :1] / TWO_PI)
+        self._phi -= TWO_PI * np.floor(self._phi[:1] / TWO_PI)
         self._next_wrap = self._updates + _WRAP_EVERY
 
     def update(self) -> None:
         """Advance the state by one step of length ``dt``, exactly."""
         if self._dirty:
-            np.matmul(self._u, self._NT, out=self._c)
+            np.matmul(self._N, self._u, out=self._c)
             self._dirty = False
-        np.matmul(self._z, self._MT, out=self._tmp)
-        np.add(self._tmp, self._c, out=self._z)
+        if self.batch_size is None:
+            np.matmul(self._M, self._z, out=self._tmp)
+            np.add(self._tmp, self._c, out=self._z)
+        else:  # the same map, block by block (see _init_batch_kernel)
+            np.matmul(self._P, self._phi, out=self._phi_next)
+            np.add(self._phi_next, self._c_phi, out=self._phi)
+            np.add(self._y, self._h, out=self._y)
+            self._torch.addcmul(self._t_C, self._t_W, self._t_D, out=self._t_W)
         self._updates += 1
         if self._updates >= self._next_wrap:
             self._wrap()
 
     def output(self) -> np.ndarray:
         """The outputs ``x = r sin(phi) + delta``: shape (n, 1), or (batch_size, n)."""
-        x = np.sin(self._phi)
-        x *= self._r
+        if self.batch_size is None:
+            x = np.sin(self._phi)
+            x *= self._r
+        else:
+            self._torch.sin(self._t_phi, out=self._t_sin_phi)
+            x = self._sin_phi * self._r
         x += self._delta
-        return x.reshape(self.n, 1) if self.batch_size is None else x
+        return x if self.batch_size is None else x.T
 
     def rollout(self, steps: int) -> np.ndarray:
         """Advance ``steps`` updates in one vectorised call; return the output after each.
@@ -389,19 +453,27 @@ class CPG:
         if W is None:
             if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
                 raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
-            # [z | u] @ W gives the states after 1, ..., steps updates side by side.
-            W = np.hstack([np.vstack(self._transition(self.dt * (k + 1))) for k in range(steps)])
+            # W @ [z | u] gives the states after 1, ..., steps updates stacked.
+            W = np.vstack([np.hstack(self._transition(self.dt * (k + 1))) for k in range(steps)])
             self._rollouts[steps] = W
         n = self.n
-        Z = (self._zu @ W).reshape(self._rows, steps, 5 * n)
-        x = np.sin(Z[:, :, :n])
-        x *= Z[:, :, n : 2 * n]
-        x += Z[:, :, 2 * n : 3 * n]
-        self._z[...] = Z[:, -1]
+        Z = (W @ self._zu).reshape(steps, 5 * n, self._rows)
+        if self.batch_size is None:
+            x = np.sin(Z[:, :n])
+        else:
+            x = np.empty((steps, n, self._rows))
+            self._torch.sin(self._torch.from_numpy(Z[:, :n]), out=self._torch.from_numpy(x))
+        x *= Z[:, n : 2 * n]
+        x += Z[:, 2 * n : 3 * n]
+        self._z[...] = Z[-1]
         self._updates += steps
         if self._updates >= self._next_wrap:
             self._wrap()
-        return x[0] if self.batch_size is None else x.transpose(1, 0, 2)
+        return x[:, :, 0] if self.batch_size is None else x.transpose(0, 2, 1)
+
+    def _rates(self) -> np.ndarray:
+        """``[r' | delta']`` per unit time, (2n, rows), from the stored h = dt y' + kappa y."""
+        return (self._h - self._kappa_col * self._y) / self.dt
 
     @property
     def phi(self) -> np.ndarray:
@@ -416,7 +488,7 @@ class CPG:
     @property
     def r_dot(self) -> np.ndarray:
         """Amplitude rates per unit time (a copy)."""
-        return self._shaped(self._r_dot)
+        return self._shaped(self._rates()[: self.n])
 
     @property
     def delta(self) -> np.ndarray:
@@ -426,7 +498,7 @@ class CPG:
     @property
     def delta_dot(self) -> np.ndarray:
         """Offset rates per unit time (a copy)."""
-        return self._shaped(self._delta_dot)
+        return self._shaped(self._rates()[self.n :])
 
     @property
     def R(self) -> np.ndarray:
@@ -450,5 +522,5 @@ class CPG:
 
     @property
     def state(self) -> np.ndarray:
-        """The whole state ``[phi | r | delta | r' | delta']`` as a (rows, 5n) copy."""
-        return self._z.copy()
+        """The whole state ``[phi | r | delta | r' | delta']`` as a (rows, 5n) array."""
+        return (self._to_physical @ self._z).T

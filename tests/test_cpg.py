@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -158,6 +160,8 @@ def test_matches_fine_reference_through_switches_of_all_inputs():
         cpg.update()
         ref.step(1.0)
         worst = max(worst, np.abs(cpg.output().ravel() - ref.output()).max())
+        rates = np.concatenate([cpg.r_dot.ravel(), cpg.delta_dot.ravel()])
+        worst = max(worst, np.abs(rates - np.concatenate([ref.dr, ref.dd])).max())
     assert worst < 1e-6
 
 
@@ -268,32 +272,83 @@ def test_rollout_equals_repeated_updates():
         b.set_offset(a.offset)
 
 
-def test_batch_rows_equal_single_cpgs():
+@pytest.mark.parametrize("coupling", ["chain", [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2)]])
+def test_batch_rows_equal_single_cpgs(coupling):
+    """The batch's structured update gives each row exactly what a single CPG computes."""
     rng = np.random.default_rng(3)
     rows, n = 6, 4
-    R, omega = rng.uniform(0, 2, (rows, n)), rng.uniform(0.05, 0.2, (rows, n))
-    dp, off, phi0 = (
-        rng.uniform(-1, 1, (rows, n - 1)),
-        rng.uniform(-1, 1, (rows, n)),
-        rng.uniform(0, 6, (rows, n)),
+    m = n - 1 if coupling == "chain" else len(coupling)
+    shared = dict(
+        mu=rng.uniform(0.2, 2, n), a=rng.uniform(0.5, 5, n), b=rng.uniform(0.5, 5, n), dt=0.3
     )
-    batch = CPG(n, R, omega, 0.5, 0.1, dp, phi0, off, batch_size=rows)
-    singles = [CPG(n, R[i], omega[i], 0.5, 0.1, dp[i], phi0[i], off[i]) for i in range(rows)]
-    new_R = rng.uniform(0, 2, (rows, n))
+    shared["coupling"] = coupling
+
+    def inputs():
+        return (
+            rng.uniform(0, 2, (rows, n)),
+            rng.uniform(0.05, 2, (rows, n)),
+            rng.uniform(-1, 1, (rows, m)),
+            rng.uniform(-1, 1, (rows, n)),
+        )
+
+    R, omega, dp, off = inputs()
+    phi0 = rng.uniform(0, 6, (rows, n))
+    batch = CPG(n, R, omega, dp=dp, init_phi=phi0, offset=off, batch_size=rows, **shared)
+    singles = [
+        CPG(n, R[i], omega[i], dp=dp[i], init_phi=phi0[i], offset=off[i], **shared)
+        for i in range(rows)
+    ]
+
+    def check():
+        for name in ("output", "phi", "r", "r_dot", "delta", "delta_dot", "state"):
+            got = getattr(batch, name)
+            got = got() if callable(got) else got
+            want = [getattr(s, name) for s in singles]
+            want = np.array([(w() if callable(w) else w).ravel() for w in want])
+            np.testing.assert_allclose(got, want, atol=1e-12, err_msg=name)
+
     for k in range(300):
-        if k == 100:
-            batch.set_amp(new_R)
+        if k in (60, 120, 180):
+            R, omega, dp, off = inputs()
+            batch.set_amp(R), batch.set_freq(omega)
+            batch.set_phase_shift(dp), batch.set_offset(off)
             for i, s in enumerate(singles):
-                s.set_amp(new_R[i])
+                s.set_amp(R[i]), s.set_freq(omega[i]), s.set_phase_shift(dp[i])
+                s.set_offset(off[i])
+        if k == 240:
+            u = np.hstack([omega, dp, R, off]) * rng.uniform(0.5, 1.5, (rows, 1))
+            phi0 = rng.uniform(0, 6, (rows, n))
+            batch.set_inputs(u)
+            batch.reset(phi0, at_rest=True)
+            for i, s in enumerate(singles):
+                s.set_inputs(u[i])
+                s.reset(phi0[i], at_rest=True)
         batch.update()
         for s in singles:
             s.update()
-        expected = np.array([s.output().ravel() for s in singles])
-        np.testing.assert_allclose(batch.output(), expected, atol=1e-12)
+        check()
     traj = batch.rollout(5)
     assert traj.shape == (5, rows, n)
     for i, s in enumerate(singles):
         np.testing.assert_allclose(traj[:, i], s.rollout(5), atol=1e-12)
+    check()
+
+
+@pytest.mark.parametrize("batch_size", [None, 3])
+def test_pickle_and_deepcopy_continue_identically(batch_size):
+    """Copies own their state: views into the internal buffer are rebuilt, not detached."""
+    cpg = CPG(4, R=1.5, omega=0.3, mu=0.5, a=0.2, dp=0.4, dt=0.5, batch_size=batch_size)
+    cpg.set_offset(0.7)
+    for _ in range(70):  # past a phase wrap
+        cpg.update()
+    copies = [copy.deepcopy(cpg), pickle.loads(pickle.dumps(cpg))]
+    for _ in range(100):
+        cpg.update()
+        for c in copies:
+            c.update()
+            np.testing.assert_array_equal(c.output(), cpg.output())
+    for c in copies:
+        np.testing.assert_array_equal(c.state, cpg.state)
 
 
 def test_shapes_accepted():
