@@ -95,9 +95,9 @@ class CPG:
         x      = r sin(phi) + delta                       output
 
     Each ``update()`` advances the state by ``dt`` with the exact solution of these linear
-    equations (one precomputed affine map), so the result does not depend on how often it is
-    called, and it is stable for any ``dt``. ``dp[k]`` is the settled lag ``phi_i - phi_j`` of
-    the k-th coupled pair, for any ``mu > 0``.
+    equations (one precomputed affine map; a batch applies it block by block), so the result
+    does not depend on how often it is called, and it is stable for any ``dt``. ``dp[k]`` is
+    the settled lag ``phi_i - phi_j`` of the k-th coupled pair, for any ``mu > 0``.
 
     Args:
         n: number of channels, ``n >= 1``.
@@ -128,6 +128,10 @@ class CPG:
         (3, 1)
         >>> np.round(cpg.phi[0] - cpg.phi[1], 6)
         array([0.628319])
+        >>> batch = CPG(n=3, R=[[1.0], [2.0], [0.5]], omega=0.1, mu=0.5, a=0.1, batch_size=4)
+        >>> batch.update()
+        >>> batch.output().shape
+        (4, 3)
     """
 
     def __init__(
