@@ -5,8 +5,9 @@ affine map, exact for any step length. See the README's CPG section for the equa
 implemented and the errata of the document they come from.
 
 NumPy throughout, with one exception: a batch (``batch_size=...``) takes its sines from torch,
-whose float64 ``sin`` is vectorised (NumPy's is not: about 15x slower on 8192 values), and
-its amplitude step from one fused torch ``addcmul``. torch is imported only when a batch is made.
+whose float64 ``sin`` is vectorised (NumPy's is not: 50 to 130 us for 8192 values on the
+development machine, against 7.5 us), and its amplitude step from one fused torch ``addcmul``.
+torch is imported only when a batch is made.
 """
 
 from __future__ import annotations
@@ -182,10 +183,6 @@ class CPG:
         self._lam = np.concatenate([self.a, self.b]) / 2.0
         self._kappa = self._lam * self.dt
         self._kappa_col = self._kappa[:, None]
-        # [phi | y | y'] = T [phi | y | h]: y' = (h - kappa y) / dt.
-        self._to_physical = np.eye(5 * n)
-        self._to_physical[3 * n :, 3 * n :] /= self.dt
-        self._to_physical[3 * n :, n : 3 * n] = np.diag(-self._kappa / self.dt)
         # Inputs u = [omega | dp | R | offset]; state z = [phi | r | delta | h_r | h_delta].
         # Channel-major: one column per CPG of the batch, so every block below is a contiguous
         # (size, rows) array, and [z | u] is one buffer so that a rollout is a single product.
@@ -527,4 +524,4 @@ class CPG:
     @property
     def state(self) -> np.ndarray:
         """The whole state ``[phi | r | delta | r' | delta']`` as a (rows, 5n) array."""
-        return (self._to_physical @ self._z).T
+        return np.concatenate([self._z[: 3 * self.n], self._rates()]).T
