@@ -183,6 +183,10 @@ class CPG:
         self._lam = np.concatenate([self.a, self.b]) / 2.0
         self._kappa = self._lam * self.dt
         self._kappa_col = self._kappa[:, None]
+        # The one map back to physical rates, y' = (h - kappa y) / dt: state, r_dot, delta_dot.
+        self._to_physical = np.eye(5 * n)
+        self._to_physical[3 * n :, 3 * n :] /= self.dt
+        self._to_physical[3 * n :, n : 3 * n] = np.diag(-self._lam)
         # Inputs u = [omega | dp | R | offset]; state z = [phi | r | delta | h_r | h_delta].
         # Channel-major: one column per CPG of the batch, so every block below is a contiguous
         # (size, rows) array, and [z | u] is one buffer so that a rollout is a single product.
@@ -226,10 +230,10 @@ class CPG:
         n = self.n
         self._torch = torch
         self._P = np.ascontiguousarray(self._M[:n, :n])
-        decay = np.exp(-self._lam * self.dt)
         self._t_W = torch.from_numpy(self._z[n:])  # [y | h]
         self._t_C = torch.from_numpy(self._c[n:])
-        self._t_D = torch.from_numpy(np.concatenate([decay, decay])[:, None])
+        # W <- D W + C after y += h: D is the diagonal of M's amplitude and offset blocks.
+        self._t_D = torch.from_numpy(np.diag(self._M)[n:, None].copy())
         self._phi_next = self._tmp[:n]
         self._c_phi = self._c[:n]
         self._t_phi = torch.from_numpy(self._phi)
@@ -248,7 +252,7 @@ class CPG:
                 coupling=self.pairs,
                 batch_size=self.batch_size,
             ),
-            "zu": self._zu.copy(),
+            "zu": self._zu,
             "updates": self._updates,
             "next_wrap": self._next_wrap,
         }
@@ -472,9 +476,9 @@ class CPG:
             self._wrap()
         return x[:, :, 0] if self.batch_size is None else x.transpose(0, 2, 1)
 
-    def _rates(self) -> np.ndarray:
-        """``[r' | delta']`` per unit time, (2n, rows), from the stored h = dt y' + kappa y."""
-        return (self._h - self._kappa_col * self._y) / self.dt
+    def _physical(self) -> np.ndarray:
+        """The state ``[phi | r | delta | r' | delta']``, (5n, rows), from the stored one."""
+        return self._to_physical @ self._z
 
     @property
     def phi(self) -> np.ndarray:
@@ -489,7 +493,7 @@ class CPG:
     @property
     def r_dot(self) -> np.ndarray:
         """Amplitude rates per unit time (a copy)."""
-        return self._shaped(self._rates()[: self.n])
+        return self._shaped(self._physical()[3 * self.n : 4 * self.n])
 
     @property
     def delta(self) -> np.ndarray:
@@ -499,7 +503,7 @@ class CPG:
     @property
     def delta_dot(self) -> np.ndarray:
         """Offset rates per unit time (a copy)."""
-        return self._shaped(self._rates()[self.n :])
+        return self._shaped(self._physical()[4 * self.n :])
 
     @property
     def R(self) -> np.ndarray:
@@ -524,4 +528,4 @@ class CPG:
     @property
     def state(self) -> np.ndarray:
         """The whole state ``[phi | r | delta | r' | delta']`` as a (rows, 5n) array."""
-        return np.concatenate([self._z[: 3 * self.n], self._rates()]).T
+        return self._physical().T

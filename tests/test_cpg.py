@@ -401,7 +401,7 @@ def test_start_at_targets_and_from_rest():
     np.testing.assert_array_equal(cpg.output(), 0.0)
     cpg.reset([1.0, 1.0, 1.0])
     np.testing.assert_allclose(cpg.r, 2.0)
-    np.testing.assert_array_equal(cpg.r_dot, 0.0)
+    np.testing.assert_allclose(cpg.r_dot, 0.0, atol=1e-15)
 
 
 def test_graph_coupling_locks_consistent_ring():
