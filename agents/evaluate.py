@@ -40,7 +40,6 @@ def run_episode(env, agent, seed: int, deterministic: bool, frames: list | None 
     obs, _ = env.reset(seed=seed)
     robot = env.unwrapped
     joints = robot.model.jnt_qposadr[robot.model.actuator_trnid[channel_actuators(env), 0]]
-    frame_skip = robot.frame_skip
     total, length, speeds, commands, targets, angles = 0.0, 0, [], [], [], []
     done = False
     while not done:
@@ -49,11 +48,9 @@ def run_episode(env, agent, seed: int, deterministic: bool, frames: list | None 
         length += 1
         done = terminated or truncated
         speeds.append(info.get("x_velocity", np.nan))
-        if "joint_command" in info:
-            commands.extend(info["joint_command"])
+        commands.extend(info["actuator_force"])
+        if "cpg_output" in info:
             targets.extend(info["cpg_output"])
-        else:  # the raw twin holds its command over the env step
-            commands.extend([robot.data.actuator_force.copy()] * frame_skip)
         angles.append(robot.data.qpos[joints].copy())
         if frames is not None:
             frames.append(env.render())

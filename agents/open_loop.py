@@ -29,14 +29,13 @@ class OpenLoopAgent:
 
 def open_loop_agent(env_id: str, params: dict[str, Any] | None = None) -> OpenLoopAgent:
     """The open-loop agent of a CPG robot: the robot's preset, or ``params`` (CPG inputs in
-    rad and Hz by name, plus optional ``env_kwargs`` for gymnasium.make)."""
+    rad and Hz by name, plus optional ``make_kwargs`` for gymnasium.make)."""
     if env_id not in cpg_env.ENV_IDS:
         raise ConfigError(f"--open-loop needs a CPG robot id, one of {', '.join(cpg_env.ENV_IDS)}")
     if params is None:
-        robot = env_id.removeprefix("cpg_env/").removesuffix("-v0")
-        params = cpg_env.robots.ROBOTS[robot].open_loop
+        params = cpg_env.robots.robot_for(env_id).open_loop
     params = dict(params)
-    env_kwargs = params.pop("env_kwargs", {})
+    env_kwargs = params.pop("make_kwargs", {})
     try:
         env = gym.make(env_id, **env_kwargs)
         action = env.get_wrapper_attr("action_for")(**params)

@@ -1,7 +1,8 @@
 """cpg-env: Central Pattern Generators as action spaces for Gymnasium MuJoCo robots.
 
-Importing the package registers every robot with Gymnasium: ``cpg_env/<Robot>-v0`` under CPG
-control and ``cpg_env/<Robot>Raw-v0``, its raw-action twin.
+Importing the package registers every robot of :data:`cpg_env.robots.ROBOTS` with Gymnasium:
+``cpg_env/<Robot>-v0`` under CPG control and ``cpg_env/<Robot>Raw-v0``, its raw-action twin.
+It imports neither Stable-Baselines3 nor torch.
 """
 
 from gymnasium.envs.registration import register, registry
@@ -10,21 +11,18 @@ from cpg_env.cpg import CPG
 from cpg_env.robots import ROBOTS
 from cpg_env.wrappers import CPGAction
 
-__all__ = ["CPG", "ENV_IDS", "RAW_ENV_IDS", "RAW_TWIN", "CPGAction"]
+__all__ = ["CPG", "ENV_IDS", "RAW_ENV_IDS", "RAW_TWIN", "ROBOTS", "CPGAction"]
 
-RAW_TWIN = {f"cpg_env/{name}-v0": f"cpg_env/{name}Raw-v0" for name in ROBOTS}
+RAW_TWIN = {robot.env_id: robot.raw_env_id for robot in ROBOTS.values()}
 ENV_IDS = tuple(RAW_TWIN)
 RAW_ENV_IDS = tuple(RAW_TWIN.values())
 
-for _name, _robot in ROBOTS.items():
-    for _id, _entry in (
-        (f"cpg_env/{_name}-v0", "make_cpg"),
-        (RAW_TWIN[f"cpg_env/{_name}-v0"], "make_raw"),
-    ):
+for _robot in ROBOTS.values():
+    for _id, _entry in ((_robot.env_id, "make_cpg"), (_robot.raw_env_id, "make_raw")):
         if _id not in registry:
             register(
                 id=_id,
                 entry_point=f"cpg_env.robots:{_entry}",
-                kwargs={"robot": _name},
+                kwargs={"robot": _robot.name},
                 max_episode_steps=_robot.max_episode_steps,
             )

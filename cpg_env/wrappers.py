@@ -6,8 +6,10 @@ the CPG advances at every MuJoCo substep, so each ``mj_step`` gets its own smoot
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -17,28 +19,65 @@ from gymnasium.envs.mujoco import MujocoEnv
 
 from cpg_env.cpg import CPG
 
-__all__ = ["CPG_KWARGS", "CPGAction", "MODES", "PARAMETERS"]
+__all__ = ["CPG_KWARGS", "ActionBlock", "CPGAction", "MODES", "PARAMETERS"]
 
 MODES = ("position", "torque")
 PARAMETERS = ("amplitude", "frequency", "phase_shift", "offset")
-# The keywords that configure the CPG layer (everything of CPGAction's but env and the reward).
-CPG_KWARGS = (
-    "channels",
-    "mode",
-    *PARAMETERS,
-    "per_channel_frequency",
-    "coupling",
-    "mu",
-    "a",
-    "b",
-    "kp",
-    "kd",
-    "init_phase",
+
+
+class _Input(NamedTuple):
+    """One of the four CPG inputs: its name here, its block of the CPG's input vector, and the
+    factor from the constructor's unit to the CPG's (Hz to rad/s for the frequency)."""
+
+    name: str
+    cpg_key: str
+    scale: float
+
+
+_INPUTS = (
+    _Input("amplitude", "R", 1.0),
+    _Input("frequency", "omega", 2.0 * np.pi),
+    _Input("phase_shift", "dp", 1.0),
+    _Input("offset", "offset", 1.0),
 )
 
 
-def _is_learned(spec) -> bool:
+class ActionBlock(NamedTuple):
+    """One learned input's part of the action: ``action[start : start + size]`` maps affinely
+    from ``[-1, 1]`` onto ``[low, high]`` (arrays of ``size`` values, constructor units)."""
+
+    name: str
+    start: int
+    size: int
+    low: np.ndarray
+    high: np.ndarray
+
+
+def _is_learned(spec: Any) -> bool:
     return isinstance(spec, Mapping)
+
+
+def _values(name: str, value: Any, size: int) -> np.ndarray:
+    """``value`` as ``size`` finite floats (a scalar is repeated), or a ValueError."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or {size} numbers, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must be a number or {size} numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def _cpg_layer(env: gym.Env) -> gym.Env | None:
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, CPGAction):
+            return env
+        env = env.env
+    return None
 
 
 class CPGAction(gym.Wrapper, gym.utils.EzPickle):
@@ -65,7 +104,13 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
     raw twin pay for the same thing. ``info["reward_ctrl"]`` is replaced accordingly.
 
     Observation: the robot's observation followed by the CPG state, ``sin(phi)``,
-    ``cos(phi)``, and amplitudes, offsets and their rates divided by their largest values.
+    ``cos(phi)``, and amplitudes, offsets and their rates divided by their largest values;
+    :attr:`observation_structure` gives the size of each part, in order.
+
+    info: the robot's, plus ``actuator_force`` (the actuator forces applied at each physics
+    step, ``(frame_skip, nu)`` in actuator order and the raw action's unit; the raw twins
+    report the same key), ``cpg_output`` (the CPG output at each physics step, channel order)
+    and ``cpg_state`` (``[phi | r | delta | r' | delta']``).
 
     Requirements on ``env``: a Gymnasium ``MujocoEnv`` whose ``step`` drives the physics through
     ``do_simulation`` (all of Gymnasium's MuJoCo envs do), whose actuators are motors
@@ -95,14 +140,17 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
 
     Example:
         >>> import gymnasium as gym
-        >>> env = CPGAction(gym.make("Swimmer-v5").unwrapped, amplitude={"low": 0, "high": 1},
+        >>> env = gym.make("Swimmer-v5")   # keep gym.make's wrappers: the 1000-step limit
+        >>> env = CPGAction(env, amplitude={"low": 0, "high": 1},
         ...                 frequency={"low": 0.2, "high": 1.0}, phase_shift=1.0, offset=0.0,
         ...                 kp=20.0, kd=2.0)
         >>> env.action_space
         Box(-1.0, 1.0, (3,), float32)
+        >>> [block.name for block in env.action_layout]
+        ['amplitude', 'frequency']
         >>> obs, info = env.reset(seed=0)
         >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-        >>> info["joint_command"].shape   # (frame_skip, n_actuators): one command per mj_step
+        >>> info["actuator_force"].shape   # (frame_skip, n_actuators): one per mj_step
         (4, 2)
     """
 
@@ -112,18 +160,18 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         *,
         channels: Sequence[str] | None = None,
         mode: str = "position",
-        amplitude=None,
-        frequency=None,
-        phase_shift=0.0,
-        offset=0.0,
+        amplitude: Any = None,
+        frequency: Any = None,
+        phase_shift: Any = 0.0,
+        offset: Any = 0.0,
         per_channel_frequency: bool = False,
-        coupling="chain",
+        coupling: Any = "chain",
         mu: float = 2.0,
         a: float = 10.0,
         b: float | None = None,
-        kp=None,
-        kd=None,
-        init_phase="random",
+        kp: Any = None,
+        kd: Any = None,
+        init_phase: Any = "random",
         ctrl_cost_weight: float | None = None,
     ) -> None:
         # Pickles as its constructor call (Gymnasium's MuJoCo envs do the same): a copy is a
@@ -131,18 +179,59 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         settings = {k: v for k, v in locals().items() if k in CPG_KWARGS}
         gym.utils.EzPickle.__init__(self, env, ctrl_cost_weight=ctrl_cost_weight, **settings)
         super().__init__(env)
-        robot = env.unwrapped
-        if not isinstance(robot, MujocoEnv):
-            raise ValueError(f"env must be a Gymnasium MujocoEnv, got {type(robot).__name__}")
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        if amplitude is None or frequency is None:
-            raise ValueError("amplitude and frequency must be given (a value or {low, high})")
+        robot = self._check_robot(env, mode, amplitude, frequency)
         self.mode = mode
         model = robot.model
         self._model, self._data = model, robot.data
         self._frame_skip = int(robot.frame_skip)
+        self._set_channels(model, channels)
+        self.ctrl_cost_weight = self._ctrl_cost_weight(robot, ctrl_cost_weight)
 
+        n = self.n_channels
+        self.cpg = CPG(
+            n, R=0.0, omega=0.0, mu=mu, a=a, b=b, dt=float(model.opt.timestep), coupling=coupling
+        )
+        specs = {"amplitude": amplitude, "frequency": frequency, "phase_shift": phase_shift}
+        specs["offset"] = offset
+        sizes = {"amplitude": n, "frequency": n if per_channel_frequency else 1}
+        sizes.update(phase_shift=self.cpg.m, offset=n)
+        bounds = self._build_input_map(specs, sizes)
+        self.action_space = spaces.Box(-1.0, 1.0, (self._U.shape[0],), np.float32)
+        self._build_observation(env.observation_space, bounds["amplitude"], bounds["offset"])
+
+        self._init_phase = init_phase
+        if not (isinstance(init_phase, str) and init_phase == "random"):
+            self._init_phase = _values("init_phase", init_phase, n)
+        self._take_over_robot(robot, kp, kd)
+
+    # ------------------------------------------------------------------ set-up
+    @staticmethod
+    def _check_robot(env: gym.Env, mode: str, amplitude: Any, frequency: Any) -> MujocoEnv:
+        robot = env.unwrapped
+        if not isinstance(robot, MujocoEnv):
+            raise ValueError(f"env must be a Gymnasium MujocoEnv, got {type(robot).__name__}")
+        if _cpg_layer(env) is not None:
+            raise ValueError(
+                "env is already under CPG control (it contains a CPGAction); wrap the robot "
+                "itself, e.g. its raw twin cpg_env/<Robot>Raw-v0"
+            )
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if amplitude is None or frequency is None:
+            raise ValueError("amplitude and frequency must be given (a value or {low, high})")
+        return robot
+
+    @staticmethod
+    def _ctrl_cost_weight(robot: MujocoEnv, weight: float | None) -> float:
+        if weight is None:
+            weight = getattr(robot, "_ctrl_cost_weight", None)
+            if weight is None:
+                raise ValueError(
+                    f"{type(robot).__name__} has no _ctrl_cost_weight: pass ctrl_cost_weight"
+                )
+        return float(weight)
+
+    def _set_channels(self, model: mujoco.MjModel, channels: Sequence[str] | None) -> None:
         self.actuators = self._channel_actuators(model, channels)
         self.channels = tuple(
             model.joint(int(model.actuator_trnid[i, 0])).name for i in self.actuators
@@ -155,65 +244,69 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         order[self.actuators] = np.arange(n)
         self._to_actuator_order = None if np.all(order == np.arange(n)) else order
 
-        if ctrl_cost_weight is None:
-            ctrl_cost_weight = getattr(robot, "_ctrl_cost_weight", None)
-            if ctrl_cost_weight is None:
-                raise ValueError(
-                    f"{type(robot).__name__} has no _ctrl_cost_weight: pass ctrl_cost_weight"
-                )
-        self.ctrl_cost_weight = float(ctrl_cost_weight)
+    def _build_input_map(
+        self, specs: dict[str, Any], sizes: dict[str, int]
+    ) -> dict[str, np.ndarray]:
+        """The affine map from action to CPG inputs, ``u = u0 + action @ U``, and the layout.
 
-        dt = float(model.opt.timestep)
-        freq_size = n if per_channel_frequency else 1
-        self.cpg = CPG(n, R=0.0, omega=0.0, mu=mu, a=a, b=b, dt=dt, coupling=coupling)
-        m = self.cpg.m
+        Returns the largest magnitude each input can take, per CPG element (for scaling the
+        observation).
+        """
         slices = self.cpg.input_slices
-
-        # The inputs u are affine in the clipped action: u = u0 + action @ U.
-        blocks = []
-        u0 = np.zeros(3 * n + m)
-        U_rows = []
-        for name, spec, size, scale, key in (
-            ("amplitude", amplitude, n, 1.0, "R"),
-            ("frequency", frequency, freq_size, 2.0 * np.pi, "omega"),
-            ("phase_shift", phase_shift, m, 1.0, "dp"),
-            ("offset", offset, n, 1.0, "offset"),
-        ):
-            idx = np.arange(slices[key].start, slices[key].stop)
+        width = slices["offset"].stop
+        u0, rows, blocks, bounds = np.zeros(width), [], [], {}
+        for name, cpg_key, scale in _INPUTS:
+            spec, size = specs[name], sizes[name]
+            idx = np.arange(slices[cpg_key].start, slices[cpg_key].stop)
             if _is_learned(spec):
-                low = self._values(f"{name}['low']", spec.get("low"), size)
-                high = self._values(f"{name}['high']", spec.get("high"), size)
-                if np.any(high < low):
-                    raise ValueError(f"{name}: high must be >= low, got {low} and {high}")
-                if name == "amplitude" and np.any(low < 0):
-                    raise ValueError(f"amplitude['low'] must be >= 0, got {low}")
-                rows = np.zeros((size, 3 * n + m))
+                low, high = self._learned_range(name, spec, size)
                 # A shared frequency is one action entry driving every channel's omega.
-                rows[np.arange(size).repeat(idx.size // size), idx] = np.repeat(
-                    (high - low) / 2 * scale, idx.size // size
+                repeat = idx.size // size if size else 0
+                block = np.zeros((size, width))
+                block[np.arange(size).repeat(repeat), idx] = np.repeat(
+                    (high - low) / 2 * scale, repeat
                 )
-                u0[idx] = np.repeat((high + low) / 2 * scale, idx.size // size)
-                U_rows.append(rows)
-                blocks.append((name, size, low, high))
-                bound = np.maximum(np.abs(low), np.abs(high))
+                u0[idx] = np.repeat((high + low) / 2 * scale, repeat)
+                if size:
+                    rows.append(block)
+                    start = sum(b.size for b in blocks)
+                    blocks.append(ActionBlock(name, start, size, low, high))
+                bound = np.repeat(np.maximum(np.abs(low), np.abs(high)), repeat)
             else:
-                value = self._values(name, spec, idx.size)
+                value = _values(name, spec, idx.size)
                 if name == "amplitude" and np.any(value < 0):
                     raise ValueError(f"amplitude must be >= 0, got {value}")
                 u0[idx] = value * scale
                 bound = np.abs(value)
-            if name == "amplitude":
-                amp_bound = bound
-            elif name == "offset":
-                off_bound = bound
-        self.action_layout = tuple(blocks)
-        k = sum(size for _, size, _, _ in blocks)
-        if k == 0:
+            bounds[name] = bound
+        if not blocks:
             raise ValueError("at least one of amplitude, frequency, phase_shift, offset is learned")
-        self._u0 = u0
-        self._U = np.vstack(U_rows)
-        self.action_space = spaces.Box(-1.0, 1.0, (k,), np.float32)
+        self.action_layout: tuple[ActionBlock, ...] = tuple(blocks)
+        self._u0, self._U = u0, np.vstack(rows)
+        return bounds
 
+    @staticmethod
+    def _learned_range(name: str, spec: Mapping, size: int) -> tuple[np.ndarray, np.ndarray]:
+        if set(spec) != {"low", "high"}:
+            raise ValueError(
+                f"{name} must be a value or a range {{'low': ..., 'high': ...}}, "
+                f"got keys {sorted(map(str, spec))}"
+            )
+        low = _values(f"{name}['low']", spec["low"], size)
+        high = _values(f"{name}['high']", spec["high"], size)
+        if np.any(high < low):
+            raise ValueError(f"{name}: high must be >= low, got {low} and {high}")
+        if name == "amplitude" and np.any(low < 0):
+            raise ValueError(f"amplitude['low'] must be >= 0, got {low}")
+        return low, high
+
+    def _build_observation(
+        self, base: spaces.Space, amp_bound: np.ndarray, off_bound: np.ndarray
+    ) -> None:
+        """The robot's observation, then the CPG features (see :attr:`observation_structure`)."""
+        if not isinstance(base, spaces.Box) or len(base.shape) != 1:
+            raise ValueError(f"the robot's observation space must be a 1-d Box, got {base}")
+        n = self.n_channels
         amp_scale = np.where(amp_bound > 0, amp_bound, 1.0)
         off_scale = np.where(off_bound > 0, off_bound, 1.0)
         # State layout [phi | r | delta | r' | delta']: scale everything after phi to O(1).
@@ -221,19 +314,34 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             [amp_scale, off_scale, amp_scale * self.cpg.a / 2, off_scale * self.cpg.b / 2]
         )
         self._features = np.empty(6 * n)
-        base = env.observation_space
         feat_low = np.concatenate([-np.ones(2 * n), np.full(4 * n, -np.inf)])
         self.observation_space = spaces.Box(
             np.concatenate([np.broadcast_to(base.low, base.shape), feat_low]),
             np.concatenate([np.broadcast_to(base.high, base.shape), -feat_low]),
             dtype=np.float64,
         )
+        self.observation_structure = {
+            "robot": int(base.shape[0]),
+            "sin_phase": n,
+            "cos_phase": n,
+            "amplitude": n,
+            "offset": n,
+            "amplitude_rate": n,
+            "offset_rate": n,
+        }
 
-        self._init_phase = init_phase
-        if not (isinstance(init_phase, str) and init_phase == "random"):
-            self._init_phase = self._values("init_phase", init_phase, n)
+    def _take_over_robot(self, robot: MujocoEnv, kp: Any, kd: Any) -> None:
+        """Make the CPG drive the robot's physics; the one place where the robot is changed.
 
-        if mode == "position":
+        Position mode turns the motors into PD servos of the model itself, so that MuJoCo
+        applies the PD law at every physics step; torque mode keeps the motors and scales the
+        CPG output into their ctrlrange. Either way ``do_simulation`` is replaced: Gymnasium's
+        holds one ``ctrl`` over all ``frame_skip`` physics steps, while the CPG gives each
+        physics step its own command (:meth:`_do_simulation`). The robot's own ``step`` then
+        computes observation, reward and termination as it always does.
+        """
+        model = robot.model
+        if self.mode == "position":
             self._make_servos(model, kp, kd)
         else:
             if not np.all(model.actuator_ctrllimited[self.actuators]):
@@ -241,16 +349,14 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             ctrl_range = model.actuator_ctrlrange[self.actuators]
             self._ctrl_mid = ctrl_range.mean(axis=1)
             self._ctrl_half = (ctrl_range[:, 1] - ctrl_range[:, 0]) / 2
-
         self._zero_action = np.zeros(model.nu)
         self._commands = np.zeros((self._frame_skip, model.nu))
         self._forces = np.zeros((self._frame_skip, model.nu))
         self._ctrl, self._actuator_force = self._data.ctrl, self._data.actuator_force
-        robot.do_simulation = self._do_simulation
+        robot.do_simulation = self._do_simulation  # type: ignore[method-assign]
 
-    # ------------------------------------------------------------------ set-up
     @staticmethod
-    def _channel_actuators(model: mujoco.MjModel, channels) -> np.ndarray:
+    def _channel_actuators(model: mujoco.MjModel, channels: Sequence[str] | None) -> np.ndarray:
         for i in range(model.nu):
             joint = int(model.actuator_trnid[i, 0])
             if (
@@ -274,24 +380,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             )
         return np.array([joint_of[c] for c in channels])
 
-    def _values(self, name: str, value, size: int) -> np.ndarray:
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a number or {size} numbers, got {value!r}") from None
-        if arr.ndim == 0:
-            arr = np.full(size, float(arr))
-        if arr.shape != (size,):
-            raise ValueError(f"{name} must be a number or {size} numbers, got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite, got {arr}")
-        return arr
-
-    def _make_servos(self, model: mujoco.MjModel, kp, kd) -> None:
+    def _make_servos(self, model: mujoco.MjModel, kp: Any, kd: Any) -> None:
         if kp is None or kd is None:
             raise ValueError("position mode needs PD gains kp and kd")
-        kp = self._values("kp", kp, self.n_channels)
-        kd = self._values("kd", kd, self.n_channels)
+        kp = _values("kp", kp, self.n_channels)
+        kd = _values("kd", kd, self.n_channels)
         if np.any(kp <= 0) or np.any(kd < 0):
             raise ValueError(f"kp must be > 0 and kd >= 0, got kp={kp}, kd={kd}")
         self.kp, self.kd = kp, kd
@@ -313,7 +406,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         model.actuator_ctrllimited[act] = limited
         model.actuator_ctrlrange[act[limited]] = model.jnt_range[joints[limited]]
 
-    def action_for(self, **values) -> np.ndarray:
+    def action_for(self, **values: Any) -> np.ndarray:
         """The action that sets the learned inputs to the given values (others at mid-range).
 
         Values are in the units of the constructor (rad, Hz), one number or one per element,
@@ -326,16 +419,16 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             >>> action_for(amplitude=1.125, frequency=0.65, phase_shift=np.pi / 4, offset=0.0)
             array([0.5 , 0.5 , 0.  , 0.25, 0.  , 0.  ], dtype=float32)
         """
-        learned = {name: (low, high) for name, _, low, high in self.action_layout}
+        learned = {block.name: block for block in self.action_layout}
         unknown = sorted(set(values) - set(learned))
         if unknown:
             raise ValueError(f"{unknown} are not learned inputs; learned: {sorted(learned)}")
         parts = []
-        for name, size, low, high in self.action_layout:
+        for name, _, size, low, high in self.action_layout:
             if name not in values:
                 parts.append(np.zeros(size))
                 continue
-            value = self._values(name, values[name], size)
+            value = _values(name, values[name], size)
             if np.any(value < low) or np.any(value > high):
                 raise ValueError(f"{name} must lie in [{low}, {high}], got {value}")
             half = (high - low) / 2
@@ -345,7 +438,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         return np.concatenate(parts).astype(np.float32)
 
     # ------------------------------------------------------------------ stepping
-    def _do_simulation(self, ctrl, n_frames) -> None:
+    def _do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
         """Stands in for the robot's ``do_simulation``: one command per physics step."""
         model, data = self._model, self._data
         ctrl, force = self._ctrl, self._actuator_force
@@ -363,7 +456,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         np.multiply(z[n:], self._feature_scale, out=f[2 * n :])
         return np.concatenate([obs, f])
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(
@@ -387,12 +480,14 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         ctrl_cost = self.ctrl_cost_weight * float(forces @ forces) / self._frame_skip
         reward = float(reward) - ctrl_cost
         info["reward_ctrl"] = -ctrl_cost
-        info["joint_command"] = self._forces.copy()
+        info["actuator_force"] = self._forces.copy()
         info["cpg_output"] = x
         info["cpg_state"] = state = self.cpg.state[0]
         return self._observation(obs, state), reward, terminated, truncated, info
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         if isinstance(self._init_phase, str):
             phase = self.np_random.uniform(0.0, 2.0 * np.pi, self.n_channels)
@@ -402,3 +497,12 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         self.cpg.reset(phase, at_rest=True)
         info["cpg_state"] = state = self.cpg.state[0]
         return self._observation(obs, state), info
+
+
+# The keywords that configure the CPG layer: CPGAction's own, but the robot and its reward
+# weight (``ctrl_cost_weight`` is the robot's keyword, which the wrapper reads from it).
+CPG_KWARGS = tuple(
+    name
+    for name in inspect.signature(CPGAction.__init__).parameters
+    if name not in ("self", "env", "ctrl_cost_weight")
+)

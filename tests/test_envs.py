@@ -134,6 +134,7 @@ def test_make_without_prior_import():
 def test_every_physics_step_gets_its_own_command(env_id, monkeypatch):
     env = gym.make(env_id)
     wrapper = cpg_wrapper(env)
+    frame_skip = env.unwrapped.frame_skip
     env.reset(seed=0)
     recorded = []
     real_step = mujoco.mj_step
@@ -144,7 +145,6 @@ def test_every_physics_step_gets_its_own_command(env_id, monkeypatch):
 
     monkeypatch.setattr(mujoco, "mj_step", recording_step)
     env.action_space.seed(0)
-    frame_skip = env.unwrapped.frame_skip
     for _ in range(5):
         recorded.clear()
         _, _, _, _, info = env.step(env.action_space.sample())
@@ -168,13 +168,9 @@ def mean_command_change(env, steps=300, seed=0):
     env.reset(seed=seed)
     env.action_space.seed(seed)
     forces = []
-    frame_skip = env.unwrapped.frame_skip
     for _ in range(steps):
         _, _, terminated, truncated, info = env.step(env.action_space.sample())
-        if "joint_command" in info:
-            forces.extend(info["joint_command"])
-        else:  # the raw twin holds one command over the env step
-            forces.extend([env.unwrapped.data.actuator_force.copy()] * frame_skip)
+        forces.extend(info["actuator_force"])
         if terminated or truncated:
             break
     return np.abs(np.diff(np.array(forces), axis=0)).mean()
@@ -225,14 +221,14 @@ def test_reward_charges_the_applied_forces():
     weight = env.unwrapped._ctrl_cost_weight
     for _ in range(20):
         _, reward, _, _, info = env.step(np.ones(env.action_space.shape))
-        cost = weight * np.square(info["joint_command"]).sum(axis=1).mean()
+        cost = weight * np.square(info["actuator_force"]).sum(axis=1).mean()
         assert cost > 0
         np.testing.assert_allclose(info["reward_ctrl"], -cost)
         np.testing.assert_allclose(reward, info["reward_forward"] - cost)
         # the applied force is what MuJoCo used: the joint torque is gear times it
         np.testing.assert_allclose(
             env.unwrapped.data.qfrc_actuator[-2:],
-            info["joint_command"][-1] * env.unwrapped.model.actuator_gear[:, 0],
+            info["actuator_force"][-1] * env.unwrapped.model.actuator_gear[:, 0],
         )
 
 
@@ -254,7 +250,7 @@ def test_info_carries_cpg_state_and_commands():
     _, _, _, _, info = env.step(env.action_space.sample())
     assert info["cpg_state"].shape == (25,)
     assert info["cpg_output"].shape == (4, 5)
-    assert info["joint_command"].shape == (4, 5)
+    assert info["actuator_force"].shape == (4, 5)
 
 
 def test_pickle_round_trip():
@@ -302,7 +298,7 @@ def test_torque_mode_scales_into_ctrlrange():
     env.reset(seed=0)
     for _ in range(100):
         _, _, _, _, info = env.step(env.action_space.sample())
-    np.testing.assert_allclose(info["joint_command"], np.clip(info["cpg_output"], -1, 1))
+    np.testing.assert_allclose(info["actuator_force"], np.clip(info["cpg_output"], -1, 1))
     assert env.action_space.shape == (2,)  # frequency and one phase shift learned
 
 

@@ -1,4 +1,5 @@
-"""The registered robots: one table row per robot, and the factories that gymnasium.make calls.
+"""The registered robots: one table (:data:`ROBOTS`) that registration, agents, benchmarks and
+tests all read, and the factories that ``gymnasium.make`` calls.
 
 ``make_cpg(robot, **kwargs)`` builds the robot under CPG control; ``make_raw(robot, **kwargs)``
 its raw-action twin (same model, reward and episode length, observation without the CPG part).
@@ -6,54 +7,125 @@ its raw-action twin (same model, reward and episode length, observation without 
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
+from gymnasium.envs.mujoco import MujocoEnv
 
-from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, ant_cpg
-from cpg_env.robots.half_cheetah import HALF_CHEETAH_CPG, HALF_CHEETAH_OPEN_LOOP, HalfCheetahEnv
+from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, AntRawEnv, ant_cpg
+from cpg_env.robots.half_cheetah import (
+    HALF_CHEETAH_CPG,
+    HALF_CHEETAH_OPEN_LOOP,
+    HalfCheetahEnv,
+    HalfCheetahRawEnv,
+)
 from cpg_env.robots.swimmer import (
     SWIMMER5_CPG,
     SWIMMER5_OPEN_LOOP,
     SWIMMER_CPG,
     SWIMMER_OPEN_LOOP,
+    SwimmerEnv,
     SwimmerNEnv,
+    SwimmerNRawEnv,
+    SwimmerRawEnv,
 )
 from cpg_env.wrappers import CPG_KWARGS, CPGAction
 
-__all__ = ["ROBOTS", "Robot", "make_cpg", "make_raw"]
+__all__ = ["ROBOTS", "Robot", "make_cpg", "make_raw", "robot_for"]
+
+# MujocoEnv arguments that each robot sets itself and a user cannot pass.
+_FIXED_MUJOCO_ARGS = ("self", "model_path", "frame_skip", "observation_space")
 
 
-def _merge(defaults: dict) -> Callable[..., dict]:
-    def cpg_kwargs(**overrides: Any) -> dict:
+def _merge(defaults: dict[str, Any]) -> Callable[..., dict[str, Any]]:
+    def cpg_settings(**overrides: Any) -> dict[str, Any]:
         return {**defaults, **overrides}
 
-    return cpg_kwargs
+    return cpg_settings
 
 
 @dataclass(frozen=True)
 class Robot:
-    """A registered robot: its raw env, the CPG settings it is wrapped with, and the fixed CPG
-    inputs of its open-loop baseline (``env_kwargs`` there are passed to gymnasium.make)."""
+    """A registered robot.
+
+    Attributes:
+        name: the id's stem: ``cpg_env/<name>-v0`` and the twin ``cpg_env/<name>Raw-v0``.
+        key: lower-case name of its configs (``configs/<key>_cpg.yaml``, ``<key>_raw.yaml``)
+            and of its benchmark results.
+        env_class: the robot's env, wrapped by :class:`~cpg_env.CPGAction`.
+        raw_class: the raw twin (``env_class`` that also reports ``info["actuator_force"]``).
+        cpg_settings: ``(**overrides) -> CPGAction keywords``, the robot's CPG defaults.
+        open_loop: fixed CPG inputs (rad, Hz) of the open-loop baseline; its ``make_kwargs``
+            go to ``gymnasium.make``.
+        robot_kwargs: keywords the robot's class always gets (Swimmer5: ``n_joints=5``).
+        preset_keys: keywords of ``cpg_settings`` beyond CPGAction's (the Ant's ``gait``).
+        max_episode_steps: truncation of both ids.
+    """
 
     name: str
-    env_class: type
-    cpg_kwargs: Callable[..., dict]
-    open_loop: dict
-    env_kwargs: dict = field(default_factory=dict)
+    key: str
+    env_class: type[MujocoEnv]
+    raw_class: type[MujocoEnv]
+    cpg_settings: Callable[..., dict[str, Any]]
+    open_loop: dict[str, Any]
+    robot_kwargs: dict[str, Any] = field(default_factory=dict)
+    preset_keys: tuple[str, ...] = ()
     max_episode_steps: int = 1000
-    extra_cpg_keys: tuple[str, ...] = ()
+
+    @property
+    def env_id(self) -> str:
+        return f"cpg_env/{self.name}-v0"
+
+    @property
+    def raw_env_id(self) -> str:
+        return f"cpg_env/{self.name}Raw-v0"
+
+    def robot_keywords(self) -> tuple[str, ...]:
+        """Keywords the robot's env takes: its classes' own, then MujocoEnv's (render_mode...)."""
+        names: list[str] = []
+        refused = getattr(self.env_class, "refused_keywords", ())
+        for cls in self.env_class.__mro__:
+            if "__init__" not in vars(cls):
+                continue
+            for p in inspect.signature(cls.__init__).parameters.values():
+                if p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL) or p.name in _FIXED_MUJOCO_ARGS:
+                    continue
+                if p.name not in names and p.name not in refused:
+                    names.append(p.name)
+            if cls is MujocoEnv:
+                break
+        return tuple(names)
+
+    def cpg_keywords(self) -> tuple[str, ...]:
+        return (*CPG_KWARGS, *self.preset_keys)
 
 
-ROBOTS = {
+ROBOTS: dict[str, Robot] = {
     robot.name: robot
     for robot in (
-        Robot("Swimmer", SwimmerEnv, _merge(SWIMMER_CPG), SWIMMER_OPEN_LOOP),
-        Robot("Swimmer5", SwimmerNEnv, _merge(SWIMMER5_CPG), SWIMMER5_OPEN_LOOP, {"n_joints": 5}),
-        Robot("HalfCheetah", HalfCheetahEnv, _merge(HALF_CHEETAH_CPG), HALF_CHEETAH_OPEN_LOOP),
-        Robot("Ant", AntEnv, ant_cpg, ANT_OPEN_LOOP, extra_cpg_keys=("gait",)),
+        Robot(
+            "Swimmer", "swimmer", SwimmerEnv, SwimmerRawEnv, _merge(SWIMMER_CPG), SWIMMER_OPEN_LOOP
+        ),
+        Robot(
+            "Swimmer5",
+            "swimmer5",
+            SwimmerNEnv,
+            SwimmerNRawEnv,
+            _merge(SWIMMER5_CPG),
+            SWIMMER5_OPEN_LOOP,
+            robot_kwargs={"n_joints": 5},
+        ),
+        Robot(
+            "HalfCheetah",
+            "halfcheetah",
+            HalfCheetahEnv,
+            HalfCheetahRawEnv,
+            _merge(HALF_CHEETAH_CPG),
+            HALF_CHEETAH_OPEN_LOOP,
+        ),
+        Robot("Ant", "ant", AntEnv, AntRawEnv, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",)),
     )
 }
 
@@ -64,17 +136,46 @@ def _robot(name: str) -> Robot:
     return ROBOTS[name]
 
 
-def make_raw(robot: str, **env_kwargs: Any):
+def robot_for(env_id: str) -> Robot:
+    """The robot of a CPG id or of a raw twin's id (a ``cpg_env:`` module prefix is allowed).
+
+    Example:
+        >>> robot_for("cpg_env:cpg_env/AntRaw-v0").env_id
+        'cpg_env/Ant-v0'
+    """
+    bare = env_id.split(":", 1)[-1]
+    for robot in ROBOTS.values():
+        if bare in (robot.env_id, robot.raw_env_id):
+            return robot
+    known = [i for r in ROBOTS.values() for i in (r.env_id, r.raw_env_id)]
+    raise ValueError(f"env id must be one of {', '.join(known)}, got {env_id!r}")
+
+
+def _check_keywords(spec: Robot, given: dict[str, Any], valid: tuple[str, ...], cpg: bool) -> None:
+    unknown = sorted(set(given) - set(valid))
+    if unknown:
+        kind = f"cpg_env/{spec.name}-v0" if cpg else f"cpg_env/{spec.name}Raw-v0"
+        robot_words = ", ".join(spec.robot_keywords())
+        cpg_words = f"; CPG keywords: {', '.join(spec.cpg_keywords())}" if cpg else ""
+        raise TypeError(
+            f"{kind} got unknown keyword(s) {', '.join(unknown)}; robot keywords: "
+            f"{robot_words}{cpg_words}"
+        )
+
+
+def make_raw(robot: str, **kwargs: Any) -> MujocoEnv:
     """The raw-action twin: the robot's own env, actions are motor commands."""
     spec = _robot(robot)
-    return spec.env_class(**{**spec.env_kwargs, **env_kwargs})
+    _check_keywords(spec, kwargs, spec.robot_keywords(), cpg=False)
+    return spec.raw_class(**{**spec.robot_kwargs, **kwargs})
 
 
 def make_cpg(robot: str, **kwargs: Any) -> CPGAction:
-    """The robot under CPG control. CPGAction's keywords (and ``gait`` for the Ant) configure
-    the CPG; every other keyword goes to the robot's env."""
+    """The robot under CPG control. CPGAction's keywords (and the robot's preset keys, such as
+    the Ant's ``gait``) configure the CPG; the robot's own keywords go to its env."""
     spec = _robot(robot)
-    cpg_keys = set(CPG_KWARGS) | set(spec.extra_cpg_keys)
+    cpg_keys = spec.cpg_keywords()
+    _check_keywords(spec, kwargs, (*spec.robot_keywords(), *cpg_keys), cpg=True)
     cpg = {k: v for k, v in kwargs.items() if k in cpg_keys}
     env = {k: v for k, v in kwargs.items() if k not in cpg_keys}
-    return CPGAction(make_raw(robot, **env), **spec.cpg_kwargs(**cpg))
+    return CPGAction(spec.env_class(**{**spec.robot_kwargs, **env}), **spec.cpg_settings(**cpg))

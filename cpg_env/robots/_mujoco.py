@@ -1,4 +1,4 @@
-"""Quiet, reproducible compilation of MuJoCo models.
+"""Quiet, reproducible compilation of MuJoCo models, and the raw twins' ``actuator_force`` info.
 
 MuJoCo 4 deprecates the ``<compiler settotalmass="...">`` attribute (used, for example, by
 Gymnasium's ``half_cheetah.xml``): compiling such a model prints a warning to stderr and appends
@@ -11,10 +11,18 @@ from __future__ import annotations
 
 import math
 import os
+from typing import Any
 
 import mujoco
+import numpy as np
 
-__all__ = ["QuietModelMixin", "compile_spec", "load_model", "set_total_mass"]
+__all__ = [
+    "ActuatorForceInfoMixin",
+    "QuietModelMixin",
+    "compile_spec",
+    "load_model",
+    "set_total_mass",
+]
 
 
 def load_model(xml: str | os.PathLike[str]) -> mujoco.MjModel:
@@ -118,3 +126,21 @@ class QuietModelMixin:
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)
+
+
+class ActuatorForceInfoMixin:
+    """For the raw twins: ``info["actuator_force"]``, the force of every physics step.
+
+    The CPG robots report the actuator forces applied at each of the ``frame_skip`` physics
+    steps of an env step as an array ``(frame_skip, nu)``; the raw twins report the same, so
+    that evaluation treats both alike. A raw robot's motors hold one command over the env step
+    and their force is ``gain * clip(ctrl)``, the same at every substep, so the row repeats.
+    """
+
+    frame_skip: int
+    data: mujoco.MjData
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
+        info["actuator_force"] = np.repeat(self.data.actuator_force[None], self.frame_skip, 0)
+        return obs, reward, terminated, truncated, info

@@ -13,9 +13,18 @@ import numpy as np
 from gymnasium.envs.mujoco import ant_v5
 
 from cpg_env.cpg import phase_shifts_for
-from cpg_env.robots._mujoco import QuietModelMixin
+from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
 
-__all__ = ["ANT_CPG", "ANT_OPEN_LOOP", "CHANNELS", "COUPLING", "GAITS", "AntEnv", "ant_cpg"]
+__all__ = [
+    "ANT_CPG",
+    "ANT_OPEN_LOOP",
+    "CHANNELS",
+    "COUPLING",
+    "GAITS",
+    "AntEnv",
+    "AntRawEnv",
+    "ant_cpg",
+]
 
 CHANNELS = ("hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3", "hip_4", "ankle_4")
 HIPS = (0, 2, 4, 6)
@@ -44,6 +53,10 @@ GAITS = {name: _gait_phases(hips) for name, hips in _HIP_PHASES.items()}
 
 class AntEnv(QuietModelMixin, ant_v5.AntEnv):
     """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`."""
+
+
+class AntRawEnv(ActuatorForceInfoMixin, AntEnv):
+    """The raw twin: :class:`AntEnv` with ``info["actuator_force"]``."""
 
 
 ANT_CPG = {
@@ -80,7 +93,7 @@ def ant_cpg(gait: str | None = "trot", **overrides) -> dict:
 # The best of 120 random fixed settings with the default gains, in a pace (open-loop return
 # about 1300, of which 1000 is the reward for staying up).
 ANT_OPEN_LOOP = {
-    "env_kwargs": {"gait": "pace"},
+    "make_kwargs": {"gait": "pace"},
     "amplitude": [0.34, 0.58, 0.49, 0.46, 0.21, 0.22, 0.3, 0.21],
     "frequency": 0.6,
     "offset": [-0.19, 0.72, -0.07, -0.92, 0.26, -0.81, 0.22, 0.68],

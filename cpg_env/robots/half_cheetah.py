@@ -9,9 +9,15 @@ from __future__ import annotations
 import numpy as np
 from gymnasium.envs.mujoco import half_cheetah_v5
 
-from cpg_env.robots._mujoco import QuietModelMixin
+from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
 
-__all__ = ["CHANNELS", "HALF_CHEETAH_CPG", "HALF_CHEETAH_OPEN_LOOP", "HalfCheetahEnv"]
+__all__ = [
+    "CHANNELS",
+    "HALF_CHEETAH_CPG",
+    "HALF_CHEETAH_OPEN_LOOP",
+    "HalfCheetahEnv",
+    "HalfCheetahRawEnv",
+]
 
 CHANNELS = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 
@@ -22,6 +28,10 @@ class HalfCheetahEnv(QuietModelMixin, half_cheetah_v5.HalfCheetahEnv):
     MuJoCo 4 warns about ``<compiler settotalmass>`` and writes ``MUJOCO_LOG.TXT``; the model
     compiled here is identical field by field (see ``cpg_env.robots._mujoco``).
     """
+
+
+class HalfCheetahRawEnv(ActuatorForceInfoMixin, HalfCheetahEnv):
+    """The raw twin: :class:`HalfCheetahEnv` with ``info["actuator_force"]``."""
 
 
 # Chain coupling back thigh -> ... -> front foot, one learned phase shift per neighbour pair.

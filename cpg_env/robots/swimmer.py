@@ -16,14 +16,17 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 
-from cpg_env.robots._mujoco import QuietModelMixin
+from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
 
 __all__ = [
     "SWIMMER5_CPG",
     "SWIMMER5_OPEN_LOOP",
     "SWIMMER_CPG",
     "SWIMMER_OPEN_LOOP",
+    "SwimmerEnv",
     "SwimmerNEnv",
+    "SwimmerNRawEnv",
+    "SwimmerRawEnv",
     "swimmer_xml",
 ]
 
@@ -120,6 +123,8 @@ class SwimmerNEnv(QuietModelMixin, SwimmerEnv):
         ValueError: If ``n_joints`` is less than 1.
     """
 
+    refused_keywords = ("xml_file",)
+
     def __init__(self, n_joints: int = 5, **kwargs: Any) -> None:
         if "xml_file" in kwargs:
             raise TypeError("SwimmerNEnv builds its own model; xml_file is not accepted")
@@ -132,6 +137,14 @@ class SwimmerNEnv(QuietModelMixin, SwimmerEnv):
 
     def _mjcf(self) -> str:
         return self._xml
+
+
+class SwimmerRawEnv(ActuatorForceInfoMixin, SwimmerEnv):
+    """The raw twin of Swimmer-v5: Gymnasium's ``SwimmerEnv`` with ``info["actuator_force"]``."""
+
+
+class SwimmerNRawEnv(ActuatorForceInfoMixin, SwimmerNEnv):
+    """The raw twin of the N-joint swimmer: :class:`SwimmerNEnv` with ``info["actuator_force"]``."""
 
 
 # CPG settings of the swimmers (CPGAction kwargs). Position mode: with these PD gains a hand-set

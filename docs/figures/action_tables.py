@@ -1,6 +1,6 @@
 """Print the action layout of every registered CPG robot as Markdown tables (for the README).
 
-python examples/action_tables.py
+python docs/figures/action_tables.py
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ def action_table(env_id: str) -> str:
     channels, pairs = env.get_wrapper_attr("channels"), env.get_wrapper_attr("cpg").pairs
     angle = "rad" if mode == "position" else "x half ctrlrange"
     unit = {"amplitude": angle, "offset": angle, "frequency": "Hz", "phase_shift": "rad"}
-    fixed = sorted(set(cpg_env.wrappers.PARAMETERS) - {name for name, *_ in layout})
+    fixed = sorted(set(cpg_env.wrappers.PARAMETERS) - {block.name for block in layout})
     lines = [
         f"#### `{env_id}`: {mode} mode, action {env.action_space.shape[0]}, observation "
         f"{env.observation_space.shape[0]}, raw twin `{cpg_env.RAW_TWIN[env_id]}`"
@@ -26,8 +26,7 @@ def action_table(env_id: str) -> str:
         "| index | action | range | unit |",
         "| --- | --- | --- | --- |",
     ]
-    index = 0
-    for name, size, low, high in layout:
+    for name, start, size, low, high in layout:
         for i in range(size):
             if name == "frequency":
                 what = "frequency, all channels" if size == 1 else f"frequency of {channels[i]}"
@@ -35,8 +34,8 @@ def action_table(env_id: str) -> str:
                 what = f"phase shift phi({channels[pairs[i][0]]}) - phi({channels[pairs[i][1]]})"
             else:
                 what = f"{name} of {channels[i]}"
+            index = start + i
             lines.append(f"| {index} | {what} | [{low[i]:.3g}, {high[i]:.3g}] | {unit[name]} |")
-            index += 1
     return "\n".join(lines)
 
 

@@ -1,6 +1,6 @@
 """Joint commands of Swimmer5 under an action that jumps, CPG robot against its raw twin.
 
-    python examples/smoothing_figure.py [--out docs/smoothing.png]
+    python docs/figures/smoothing_figure.py [--out docs/smoothing.png]
 
 Both robots get the same schedule: one random action, switched to another every 25 env steps
 (1 s). The raw twin applies each action as motor commands; the CPG robot takes it as new CPG
@@ -29,23 +29,19 @@ def commands(env_id: str, seed: int = 0) -> tuple[np.ndarray, np.ndarray | None]
     env = gym.make(env_id)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    frame_skip = env.unwrapped.frame_skip
     applied, targets = [], []
     for t in range(STEPS):
         if t % HOLD == 0:
             action = rng.uniform(-1, 1, env.action_space.shape)
         _, _, _, _, info = env.step(action)
-        if "joint_command" in info:
-            applied.extend(info["joint_command"])
-            targets.extend(info["cpg_output"])
-        else:
-            applied.extend([env.unwrapped.data.actuator_force.copy()] * frame_skip)
+        applied.extend(info["actuator_force"])
+        targets.extend(info.get("cpg_output", ()))
     return np.array(applied), (np.array(targets) if targets else None)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    default = Path(__file__).resolve().parents[1] / "docs" / "smoothing.png"
+    default = Path(__file__).resolve().parents[1] / "smoothing.png"
     parser.add_argument("--out", type=Path, default=default)
     args = parser.parse_args()
 
