@@ -1,73 +1,142 @@
-"""CPG versus raw actions under PPO: learning curves, measured fresh at fixed checkpoints.
+"""CPG versus raw actions under PPO: learning curves measured fresh at fixed checkpoints, tuning
+trials, and the report with IQM and bootstrap confidence intervals.
 
-    python benchmarks/learning.py [--robots swimmer swimmer5 halfcheetah ant] [--seeds 0 1 2]
-        [--checkpoints 50000 100000 200000] [--variants cpg raw] [--jobs 2]
-        [--out benchmarks/results]
+    python benchmarks/learning.py [--robots swimmer ...] [--variants cpg raw] [--seeds 0 1 2]
+        [--checkpoints 50000 100000 200000 500000 1000000] [--jobs 2]
+    python benchmarks/learning.py --tune --robots ant --variants raw raw_logstd_m1 [--seeds 100]
+        [--checkpoints 200000]
     python benchmarks/learning.py --report
 
-For every robot, variant (configs/<robot>_cpg.yaml, configs/<robot>_raw.yaml) and seed, PPO
-trains up to each checkpoint in turn (continuing the same run with train.py's resume), and the
-model at each checkpoint is evaluated fresh: deterministic, 10 episodes, seeds 10000+. The
-open-loop CPG baseline is evaluated once per robot. Results go to one JSON-lines file per job
-as they come, so an interrupted benchmark resumes where it stopped. ``--report`` turns them into
-the table and plots of docs/benchmarks.md.
+A variant is ``cpg`` or ``raw`` (``configs/<robot>_<variant>.yaml``) or a named entry of
+``benchmarks/variants.yaml`` (one of those configs with overrides: tuning trials, ablations).
+For every robot, variant and seed, PPO trains up to each checkpoint in turn (continuing the same
+run), and the model at each checkpoint is evaluated fresh: deterministic, 10 episodes, seeds
+10000 to 10009. Each evaluated checkpoint is one JSON line in
+``benchmarks/results/<robot>_<variant>_s<seed>.jsonl`` as soon as it is measured, so an
+interrupted benchmark resumes where it stopped. Every line carries ``config_sha``, a hash of
+the resolved config without seed and budget: lines of an older config are kept but neither
+resumed from nor reported. The final model of each run is evaluated once more with every
+metric into ``results/final/``.
+
+``--tune`` runs trials instead: results go to ``results/tuning/`` and one line per trial
+(robot, arm, variant, changed keys, budget, seed, return) is added to
+``results/tuning.jsonl``. ``--report`` writes the learning section of docs/benchmarks.md, its
+plots and the README's summary table from the results files alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-ROBOTS = ("swimmer", "swimmer5", "halfcheetah", "ant")
-ENV_IDS = {
-    "swimmer": "cpg_env/Swimmer-v0",
-    "swimmer5": "cpg_env/Swimmer5-v0",
-    "halfcheetah": "cpg_env/HalfCheetah-v0",
-    "ant": "cpg_env/Ant-v0",
-}
+from cpg_env.robots import ROBOTS  # noqa: E402
+
+ROBOT_KEYS = {robot.key: robot for robot in ROBOTS.values()}
+ARMS = ("cpg", "raw")
+CHECKPOINTS = (50_000, 100_000, 200_000, 500_000, 1_000_000)
+VARIANTS_FILE = ROOT / "benchmarks" / "variants.yaml"
 EVAL_SEED = 10_000
+TUNING_SEED = 100
 # Periodic evaluation inside training is replaced by the fresh evaluations here.
 TRAIN_OVERRIDES = ["eval.freq=100000000", "eval.episodes=1", "checkpoint_freq=100000000"]
-MARK_START, MARK_END = "<!-- learning:start -->", "<!-- learning:end -->"
+RECORD_KEYS = (
+    "mean_return", "std_return", "mean_length", "mean_forward_speed", "mean_command_change",
+    "mean_command_jerk", "mean_smoothness_sm", "mean_max_command_jump", "mean_cost_of_transport",
+)  # fmt: skip
 
 
+# ---------------------------------------------------------------------------- variants
+def read_variants() -> dict[str, dict[str, dict[str, Any]]]:
+    import yaml
+
+    if not VARIANTS_FILE.is_file():
+        return {}
+    return yaml.safe_load(VARIANTS_FILE.read_text()) or {}
+
+
+def variant_spec(robot: str, variant: str) -> tuple[str, list[str]]:
+    """The arm (``cpg`` or ``raw``) a variant belongs to and its config overrides."""
+    if variant in ARMS:
+        return variant, []
+    spec = read_variants().get(robot, {}).get(variant)
+    if spec is None:
+        known = sorted(read_variants().get(robot, {}))
+        raise SystemExit(f"learning.py: unknown variant {variant!r} of {robot}; known: {known}")
+    return spec["arm"], list(spec.get("set", []))
+
+
+def variant_config(robot: str, variant: str, seed: int, total: int) -> dict[str, Any]:
+    from agents.config import load_config
+
+    arm, overrides = variant_spec(robot, variant)
+    return load_config(
+        ROOT / "configs" / f"{robot}_{arm}.yaml",
+        [*overrides, f"seed={seed}", f"total_timesteps={total}", *TRAIN_OVERRIDES],
+    )
+
+
+def config_sha(config: dict[str, Any]) -> str:
+    """A short hash of what a run learns from: the config without seed, budget and device."""
+    keep = {k: v for k, v in config.items() if k not in ("seed", "total_timesteps", "device")}
+    return hashlib.sha1(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:10]
+
+
+# ---------------------------------------------------------------------------- results files
 def results_path(out: Path, robot: str, variant: str, seed: int | None = None) -> Path:
     name = f"{robot}_{variant}" + ("" if seed is None else f"_s{seed}")
     return out / f"{name}.jsonl"
 
 
-def read_results(path: Path) -> list[dict]:
+def read_results(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def append(path: Path, record: dict) -> None:
+def append(path: Path, record: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("a") as f:
         f.write(json.dumps(record) + "\n")
+
+
+# ---------------------------------------------------------------------------- training jobs
+def _fresh_run_dir(run_dir: Path, sha: str) -> None:
+    """Move a run directory of an older config aside, so that it is never continued."""
+    config_file = run_dir / "config.yaml"
+    if not config_file.is_file():
+        return
+    from agents.build import read_run_config
+
+    if config_sha(read_run_config(run_dir)) != sha:
+        run_dir.rename(run_dir.with_name(f"{run_dir.name}__stale_{int(time.time())}"))
 
 
 def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Path,
             episodes: int) -> None:  # fmt: skip
     """Train one (robot, variant, seed) through all checkpoints, evaluating at each."""
     from agents.build import load_agent
-    from agents.config import load_config
     from agents.evaluate import evaluate
     from agents.training import train
 
+    arm, overrides = variant_spec(robot, variant)
+    config = variant_config(robot, variant, seed, checkpoints[-1])
+    sha = config_sha(config)
     path = results_path(out, robot, variant, seed)
-    done = {r["checkpoint"] for r in read_results(path)}
+    current = [r for r in read_results(path) if r.get("config_sha") == sha]
+    done = {r["checkpoint"] for r in current}
     run_dir = out / "runs" / f"{robot}_{variant}__s{seed}"
-    wall = max([r["train_wall_s"] for r in read_results(path)], default=0.0)
+    _fresh_run_dir(run_dir, sha)
+    wall = max([r["train_wall_s"] for r in current], default=0.0)
     for checkpoint in checkpoints:
         if checkpoint in done:
             continue
@@ -75,34 +144,60 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
             summary = train(None, run_dir, resume=True, total_timesteps=checkpoint,
                             progress_bar=False)  # fmt: skip
         else:
-            config = load_config(
-                ROOT / "configs" / f"{robot}_{variant}.yaml",
-                [f"seed={seed}", f"total_timesteps={checkpoint}", *TRAIN_OVERRIDES],
-            )
+            config["total_timesteps"] = checkpoint
             summary = train(config, run_dir, progress_bar=False)
+        if summary["timesteps"] > checkpoint + config["ppo"].get("n_steps", 2048) * config["n_envs"]:
+            print(f"{robot} {variant} s{seed}: run is past {checkpoint}; skipped", flush=True)
+            continue
         wall += summary["wall_time_s"]
         result = evaluate(load_agent(run_dir), episodes=episodes, seed=EVAL_SEED)
         append(path, {
-            "robot": robot, "variant": variant, "seed": seed, "checkpoint": checkpoint,
-            "timesteps": summary["timesteps"], "train_wall_s": wall,
-            **{k: result[k] for k in ("mean_return", "std_return", "mean_length",
-                                      "mean_forward_speed", "mean_command_change")},
+            "robot": robot, "variant": variant, "arm": arm, "seed": seed,
+            "checkpoint": checkpoint, "timesteps": summary["timesteps"], "train_wall_s": wall,
+            "config_sha": sha, **{k: result[k] for k in RECORD_KEYS if k in result},
         })  # fmt: skip
         print(f"{robot} {variant} s{seed} {checkpoint}: {result['mean_return']:.1f}", flush=True)
-    write_final(run_dir, out, episodes)
+    write_final(run_dir, out, episodes, sha)
+    if out.name == "tuning":
+        log_trial(out.parent / "tuning.jsonl", robot, variant, seed, sha, overrides, path)
 
 
-def write_final(run_dir: Path, out: Path, episodes: int) -> None:
-    """Evaluate a run's final model once more, keeping every number (smoothness included)."""
-    from agents.build import load_agent
+def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None) -> None:
+    """Evaluate a run's final model once more, keeping every number (smoothness, energy)."""
+    from agents.build import load_agent, read_run_config
     from agents.evaluate import evaluate
 
     path = out / "final" / f"{run_dir.name}.json"
-    if path.is_file() or not (run_dir / "model.zip").is_file():
+    if not (run_dir / "model.zip").is_file():
         return
-    result = evaluate(load_agent(run_dir), episodes=episodes, seed=EVAL_SEED)
+    sha = sha or config_sha(read_run_config(run_dir))
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old.get("config_sha") == sha and "mean_smoothness_sm" in old:
+            return
+    agent = load_agent(run_dir)
+    result = evaluate(agent, episodes=episodes, seed=EVAL_SEED)
+    result["config_sha"] = sha
+    result["timesteps"] = int(agent.model.num_timesteps)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1))
+
+
+def log_trial(log: Path, robot: str, variant: str, seed: int, sha: str, overrides: list[str],
+              path: Path) -> None:  # fmt: skip
+    """One line per tuning trial: what changed, at what budget, and the return it reached."""
+    logged = {(r["robot"], r["variant"], r["seed"], r["budget"], r.get("config_sha"))
+              for r in read_results(log)}  # fmt: skip
+    arm, _ = variant_spec(robot, variant)
+    for r in read_results(path):
+        key = (robot, variant, seed, r["checkpoint"], sha)
+        if r.get("config_sha") != sha or key in logged:
+            continue
+        append(log, {
+            "robot": robot, "arm": arm, "variant": variant, "changed": overrides,
+            "budget": r["checkpoint"], "seed": seed, "mean_return": r["mean_return"],
+            "evaluation": "fresh, deterministic, 10 episodes", "config_sha": sha,
+        })  # fmt: skip
 
 
 def run_open_loop(robot: str, out: Path, episodes: int) -> None:
@@ -110,20 +205,26 @@ def run_open_loop(robot: str, out: Path, episodes: int) -> None:
     from agents.open_loop import open_loop_agent
 
     path = results_path(out, robot, "open_loop")
-    if read_results(path):
+    preset = json.dumps(ROBOT_KEYS[robot].open_loop, sort_keys=True, default=str)
+    sha = hashlib.sha1(preset.encode()).hexdigest()[:10]
+    if any(r.get("config_sha") == sha for r in read_results(path)):
         return
-    result = evaluate(open_loop_agent(ENV_IDS[robot]), episodes=episodes, seed=EVAL_SEED)
+    result = evaluate(open_loop_agent(ROBOT_KEYS[robot].env_id), episodes=episodes, seed=EVAL_SEED)
     append(path, {
-        "robot": robot, "variant": "open_loop", "seed": None, "checkpoint": 0, "timesteps": 0,
-        "train_wall_s": 0.0,
-        **{k: result[k] for k in ("mean_return", "std_return", "mean_length",
-                                  "mean_forward_speed", "mean_command_change")},
+        "robot": robot, "variant": "open_loop", "arm": "open_loop", "seed": None,
+        "checkpoint": 0, "timesteps": 0, "train_wall_s": 0.0, "config_sha": sha,
+        **{k: result[k] for k in RECORD_KEYS if k in result},
     })  # fmt: skip
 
 
 def run_all(args: argparse.Namespace) -> None:
+    out = args.out / "tuning" if args.tune else args.out
+    if not args.tune:
+        for robot in args.robots:
+            run_open_loop(robot, out, args.episodes)
     for robot in args.robots:
-        run_open_loop(robot, args.out, args.episodes)
+        for variant in args.variants:
+            variant_spec(robot, variant)  # unknown variants stop here, before any training
     # Seed by seed, so that an interrupted benchmark has every robot at the first seeds.
     jobs = [(r, v, s) for s in args.seeds for r in args.robots for v in args.variants]
     running: list[subprocess.Popen] = []
@@ -133,7 +234,7 @@ def run_all(args: argparse.Namespace) -> None:
             running = [p for p in running if p.poll() is None]
             time.sleep(1.0)
         cmd = [
-            sys.executable, __file__, "--job", robot, variant, str(seed), "--out", str(args.out),
+            sys.executable, __file__, "--job", robot, variant, str(seed), "--out", str(out),
             "--episodes", str(args.episodes), "--checkpoints", *map(str, args.checkpoints),
         ]  # fmt: skip
         running.append(subprocess.Popen(cmd, env=env))
@@ -141,132 +242,16 @@ def run_all(args: argparse.Namespace) -> None:
         p.wait()
 
 
-# ---------------------------------------------------------------------------- report
-def _aggregate(records: list[dict]) -> dict[int, dict]:
-    import numpy as np
-
-    by_step: dict[int, list[dict]] = {}
-    for r in records:
-        by_step.setdefault(r["checkpoint"], []).append(r)
-    out = {}
-    for step, rows in sorted(by_step.items()):
-        returns = np.array([r["mean_return"] for r in rows])
-        out[step] = {
-            "mean": float(returns.mean()),
-            "std": float(returns.std()),
-            "n": len(rows),
-            "wall": float(np.mean([r["train_wall_s"] for r in rows])),
-            "change": float(np.mean([r["mean_command_change"] for r in rows])),
-        }
-    return out
-
-
-def _final_smoothness(out: Path, robot: str, variant: str) -> tuple[float, float, int] | None:
-    import numpy as np
-
-    finals = [json.loads(p.read_text()) for p in out.glob(f"final/{robot}_{variant}__s*.json")]
-    if not finals:
-        return None
-    change = float(np.mean([f["mean_command_change"] for f in finals]))
-    jerk = float(np.mean([f["mean_command_jerk"] for f in finals]))
-    return change, jerk, len(finals)
-
-
-def report(out: Path) -> str:
-    """Markdown for docs/benchmarks.md, and one learning-curve PNG per robot in docs/."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    lines = []
-    for robot in ROBOTS:
-        records = [r for f in sorted(out.glob(f"{robot}_*.jsonl")) for r in read_results(f)
-                   if r["robot"] == robot]  # fmt: skip
-        if not records:
-            continue
-        curves = {v: _aggregate([r for r in records if r["variant"] == v]) for v in ("cpg", "raw")}
-        open_loop = [r["mean_return"] for r in records if r["variant"] == "open_loop"]
-        steps = sorted(set(curves["cpg"]) | set(curves["raw"]))
-        lines += [f"### {ENV_IDS[robot]} against `{ENV_IDS[robot].replace('-v0', 'Raw-v0')}`", ""]
-        lines += ["| steps | CPG return | raw return | CPG wall (s) | raw wall (s) |",
-                  "| ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
-        for step in steps:
-            cells = []
-            for v in ("cpg", "raw"):
-                c = curves[v].get(step)
-                cells.append("" if c is None else f"{c['mean']:.1f} ± {c['std']:.1f} (n={c['n']})")
-            walls = [f"{curves[v][step]['wall']:.0f}" if step in curves[v] else ""
-                     for v in ("cpg", "raw")]  # fmt: skip
-            lines.append(f"| {step:,} | {cells[0]} | {cells[1]} | {walls[0]} | {walls[1]} |")
-        if open_loop:
-            lines += ["", f"Open-loop CPG baseline (no learning): {open_loop[0]:.1f}."]
-        if curves["raw"] and curves["cpg"]:
-            raw_final_step = max(curves["raw"])
-            raw_final = curves["raw"][raw_final_step]["mean"]
-            reach = [s for s in sorted(curves["cpg"]) if curves["cpg"][s]["mean"] >= raw_final]
-            reached = f"{reach[0]:,} steps" if reach else "not within the budget"
-            lines += [
-                "",
-                f"Steps for CPG-PPO to reach raw PPO's final return ({raw_final:.1f} at "
-                f"{raw_final_step:,}): {reached}.",
-            ]
-            smooth = {v: _final_smoothness(out, robot, v) for v in ("cpg", "raw")}
-            if smooth["cpg"] and smooth["raw"]:
-                (c1, c2, nc), (r1, r2, nr) = smooth["cpg"], smooth["raw"]
-                lines += [
-                    "",
-                    f"Applied joint commands of the final policies, per physics step (mean over "
-                    f"{nc} CPG and {nr} raw runs): |change| CPG {c1:.4f}, raw {r1:.4f} "
-                    f"({r1 / c1:.1f}x less with the CPG); |second difference| CPG {c2:.5f}, "
-                    f"raw {r2:.5f} ({r2 / c2:.1f}x less).",
-                ]
-        lines += ["", f"![{robot} learning curves](learning_{robot}.png)", ""]
-
-        fig, ax = plt.subplots(figsize=(6, 3.5), dpi=80)
-        for v, color in (("cpg", "C3"), ("raw", "0.4")):
-            c = curves[v]
-            if not c:
-                continue
-            x = np.array(sorted(c))
-            m = np.array([c[s]["mean"] for s in x])
-            s = np.array([c[s]["std"] for s in x])
-            ax.plot(x, m, "o-", color=color, label=f"{v} PPO")
-            ax.fill_between(x, m - s, m + s, color=color, alpha=0.2)
-        if open_loop:
-            ax.axhline(open_loop[0], color="C0", ls="--", lw=1, label="open-loop CPG")
-        ax.set(xlabel="environment steps", ylabel="return (10 episodes)", title=ENV_IDS[robot])
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(ROOT / "docs" / f"learning_{robot}.png")
-        plt.close(fig)
-    return "\n".join(lines)
-
-
-def write_report(out: Path) -> None:
-    doc = ROOT / "docs" / "benchmarks.md"
-    text = doc.read_text()
-    block = f"{MARK_START}\n{report(out)}\n{MARK_END}"
-    if MARK_START in text:
-        head, _, rest = text.partition(MARK_START)
-        _, _, tail = rest.partition(MARK_END)
-        text = head + block + tail
-    else:
-        text += "\n" + block + "\n"
-    doc.write_text(text)
-    print(f"wrote {doc}")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--robots", nargs="+", choices=ROBOTS, default=list(ROBOTS))
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--checkpoints", nargs="+", type=int, default=[50_000, 100_000, 200_000])
-    parser.add_argument("--variants", nargs="+", choices=("cpg", "raw"), default=["cpg", "raw"])
+    parser.add_argument("--robots", nargs="+", choices=sorted(ROBOT_KEYS), default=list(ROBOT_KEYS))
+    parser.add_argument("--variants", nargs="+", default=list(ARMS))
+    parser.add_argument("--seeds", nargs="+", type=int)
+    parser.add_argument("--checkpoints", nargs="+", type=int)
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=2, help="training runs at a time")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    parser.add_argument("--tune", action="store_true", help="tuning trials (seed 100, 200k)")
     parser.add_argument("--report", action="store_true", help="only write docs from results")
     parser.add_argument(
         "--final", action="store_true", help="evaluate every run's final model, then report"
@@ -275,9 +260,16 @@ def main() -> None:
         "--job", nargs=3, metavar=("ROBOT", "VARIANT", "SEED"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
+    if args.seeds is None:
+        args.seeds = [TUNING_SEED] if args.tune else [0, 1, 2, 3, 4]
+    if args.checkpoints is None:
+        args.checkpoints = [200_000] if args.tune else list(CHECKPOINTS)
+    from benchmarks.report import write_report
+
     if args.final:
         for run_dir in sorted((args.out / "runs").iterdir()):
-            write_final(run_dir, args.out, args.episodes)
+            if "__stale_" not in run_dir.name:
+                write_final(run_dir, args.out, args.episodes)
         write_report(args.out)
     elif args.report:
         write_report(args.out)
@@ -286,7 +278,8 @@ def main() -> None:
         run_job(robot, variant, int(seed), sorted(args.checkpoints), args.out, args.episodes)
     else:
         run_all(args)
-        write_report(args.out)
+        if not args.tune:
+            write_report(args.out)
 
 
 if __name__ == "__main__":

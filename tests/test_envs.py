@@ -311,6 +311,10 @@ BAD_WRAPPER = [
     (dict(kp=-1.0), "kp must be > 0"),
     (dict(channels=["motor1_rot", "nope"]), "channels must name each actuated joint once"),
     (dict(frequency={"low": 0.1, "high": np.nan}), "must be finite"),
+    (
+        dict(amplitude={"lo": 0.0, "hi": 1.0}),
+        r"amplitude must be a value or a range \{'low': ..., 'high': ...\}, got keys \['hi', 'lo'\]",
+    ),
 ]
 
 
@@ -337,3 +341,104 @@ def test_action_for_maps_values_into_the_action():
     np.testing.assert_allclose(cpg.offset.ravel(), [0.1, -0.1], atol=1e-7)
     with pytest.raises(ValueError, match="amplitude must lie in"):
         action_for(amplitude=5.0)
+
+
+@pytest.mark.parametrize(
+    "env_id, keyword",
+    [("cpg_env/Swimmer-v0", "amplitud"), ("cpg_env/Ant-v0", "kpp"), ("cpg_env/AntRaw-v0", "kp")],
+)
+def test_unknown_keyword_names_it_and_lists_the_valid_ones(env_id, keyword):
+    with pytest.raises(TypeError) as err:
+        gym.make(env_id, **{keyword: 1.0})
+    message = str(err.value)
+    assert f"unknown keyword(s) {keyword};" in message and "\n" not in message
+    assert "ctrl_cost_weight" in message and "render_mode" in message  # robot keywords
+    assert "robot," not in message  # the registry's internal keyword is not offered
+    if "Raw" in env_id:
+        assert "CPG keywords" not in message
+    else:
+        assert "CPG keywords: channels, mode, amplitude" in message
+
+
+def test_robot_and_cpg_keywords_are_routed():
+    env = gym.make("cpg_env/Ant-v0", ctrl_cost_weight=0.1, kp=30.0, gait="pace")
+    wrapper = cpg_wrapper(env)
+    assert wrapper.ctrl_cost_weight == 0.1 and np.all(wrapper.kp == 30.0)
+    assert env.unwrapped._ctrl_cost_weight == 0.1
+
+
+def test_one_joint_swimmer_has_no_phase_shift_block():
+    env = gym.make("cpg_env/Swimmer5-v0", n_joints=1)
+    assert [block.name for block in cpg_wrapper(env).action_layout] == [
+        "amplitude",
+        "frequency",
+        "offset",
+    ]
+    env.reset(seed=0)
+    obs, reward, *_ = env.step(env.action_space.sample())
+    assert env.action_space.shape == (3,) and np.isfinite(reward)
+
+
+def test_wrapping_a_cpg_robot_again_is_refused():
+    with pytest.raises(ValueError, match="already under CPG control"):
+        CPGAction(gym.make("cpg_env/Swimmer-v0"), amplitude=1.0, frequency=1.0, kp=1.0, kd=1.0)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_observation_structure_and_action_layout_describe_the_spaces(env_id):
+    env = gym.make(env_id)
+    wrapper = cpg_wrapper(env)
+    structure = wrapper.observation_structure
+    raw = gym.make(RAW_TWIN[env_id])
+    assert structure["robot"] == raw.observation_space.shape[0]
+    assert sum(structure.values()) == env.observation_space.shape[0]
+    assert set(structure.values()) - {structure["robot"]} == {wrapper.n_channels}
+    obs, _ = env.reset(seed=0)
+    n = wrapper.n_channels
+    sin_phase = obs[structure["robot"] : structure["robot"] + n]
+    np.testing.assert_allclose(sin_phase, np.sin(wrapper.cpg.phi.ravel()))
+    starts = [block.start for block in wrapper.action_layout]
+    sizes = [block.size for block in wrapper.action_layout]
+    assert starts == list(np.cumsum([0, *sizes[:-1]]))
+    assert sum(sizes) == env.action_space.shape[0]
+
+
+@pytest.mark.parametrize("env_id", RAW_ENV_IDS)
+def test_raw_twins_report_the_force_of_every_physics_step(env_id):
+    env = gym.make(env_id)
+    robot = env.unwrapped
+    env.reset(seed=0)
+    recorded = []
+    real_step = mujoco.mj_step
+
+    def recording_step(model, data, nstep=1):
+        for _ in range(nstep):
+            real_step(model, data)
+            recorded.append(data.actuator_force.copy())
+
+    action = env.action_space.sample()
+    mujoco.mj_step = recording_step
+    try:
+        _, _, _, _, info = env.step(action)
+    finally:
+        mujoco.mj_step = real_step
+    assert info["actuator_force"].shape == (robot.frame_skip, robot.model.nu)
+    np.testing.assert_allclose(info["actuator_force"], np.array(recorded))
+
+
+def test_import_registers_without_sb3_or_torch():
+    code = (
+        "import sys, gymnasium as gym, cpg_env\n"
+        "gym.make('cpg_env/Ant-v0').reset(seed=0)\n"
+        "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
+def test_keyword_list_follows_the_signature():
+    import inspect
+
+    params = set(inspect.signature(CPGAction.__init__).parameters) - {"self", "env"}
+    assert set(cpg_env.wrappers.CPG_KWARGS) == params - {"ctrl_cost_weight"}

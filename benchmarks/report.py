@@ -1,0 +1,347 @@
+"""The learning benchmark's report: IQM with stratified bootstrap CIs and the probability of
+improvement (rliable), learning curves, smoothness and energy, every target met or missed.
+
+    python benchmarks/learning.py --report
+
+Statistics as Agarwal et al. 2021 ("Deep Reinforcement Learning at the Edge of the Statistical
+Precipice", NeurIPS) recommend, computed with their ``rliable`` library: per robot and
+checkpoint, the interquartile mean (IQM) over seeds of each run's 10-episode mean return, its
+95 % stratified bootstrap confidence interval, and the probability that a CPG run beats a raw
+run, P(CPG > raw), with its 95 % interval. A difference counts as significant when that
+interval excludes 0.5. Across robots the same statistics run on scores normalised by the raw
+arm's IQM at its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.learning import (
+    ARMS,
+    ROBOT_KEYS,
+    read_results,
+    variant_config,
+    config_sha,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+MARK_START, MARK_END = "<!-- learning:start -->", "<!-- learning:end -->"
+SUMMARY_START, SUMMARY_END = "<!-- summary:start -->", "<!-- summary:end -->"
+REPS = 20_000
+# Published raw PPO returns at 1M steps the raw arms must reach (mean over seeds): RL
+# Baselines3 Zoo's PPO on Swimmer-v3, HalfCheetah-v3 and Ant-v3 (rounded down, as the evidence
+# standard of docs/benchmarks.md states). Swimmer5 has none; the Swimmer's number applies.
+PUBLISHED_RAW_1M = {"swimmer": 280.0, "swimmer5": 280.0, "halfcheetah": 5000.0, "ant": 1300.0}
+
+
+def _rng() -> np.random.RandomState:
+    return np.random.RandomState(0)  # the report is reproducible: same files, same numbers
+
+
+def iqm_ci(scores: np.ndarray) -> tuple[float, float, float]:
+    """IQM of one score per run and its 95 % stratified bootstrap interval."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    point, interval = rly.get_interval_estimates(
+        {"x": np.asarray(scores, dtype=float).reshape(-1, 1)},
+        lambda s: np.array([metrics.aggregate_iqm(s)]),
+        reps=REPS,
+        random_state=_rng(),
+    )
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+def improvement_ci(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """P(X > Y) over runs (ties count half) and its 95 % stratified bootstrap interval."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    x = np.asarray(x, dtype=float).reshape(len(x), -1)
+    y = np.asarray(y, dtype=float).reshape(len(y), -1)
+    point, interval = rly.get_interval_estimates(
+        {"p": (x, y)}, metrics.probability_of_improvement, reps=REPS, random_state=_rng()
+    )
+    lo, hi = np.ravel(interval["p"])
+    return float(point["p"]), float(lo), float(hi)
+
+
+def verdict(p_lo: float, p_hi: float) -> str:
+    if p_lo > 0.5:
+        return "CPG better"
+    if p_hi < 0.5:
+        return "raw better"
+    return "not significant"
+
+
+def load_scores(out: Path, robot: str, variant: str) -> dict[int, dict[int, float]]:
+    """``{checkpoint: {seed: mean_return}}`` of the variant's current config."""
+    sha = config_sha(variant_config(robot, variant, 0, 1))
+    scores: dict[int, dict[int, float]] = {}
+    for path in sorted(out.glob(f"{robot}_{variant}_s*.jsonl")):
+        for r in read_results(path):
+            if r.get("config_sha") == sha:
+                scores.setdefault(r["checkpoint"], {})[r["seed"]] = r["mean_return"]
+    return scores
+
+
+def final_metrics(out: Path, robot: str, variant: str) -> list[dict[str, Any]]:
+    sha = config_sha(variant_config(robot, variant, 0, 1))
+    finals = []
+    for path in sorted(out.glob(f"final/{robot}_{variant}__s*.json")):
+        data = json.loads(path.read_text())
+        if data.get("config_sha") == sha and "mean_smoothness_sm" in data:
+            finals.append(data)
+    return finals
+
+
+def _cell(values: dict[int, float]) -> str:
+    if not values:
+        return ""
+    iqm, lo, hi = iqm_ci(np.array(list(values.values())))
+    return f"{iqm:.1f} [{lo:.1f}, {hi:.1f}] (n={len(values)})"
+
+
+def robot_section(out: Path, robot: str, targets: list[str]) -> tuple[list[str], dict[str, Any]]:
+    """The table, plot and target lines of one robot; also its numbers for the summary."""
+    spec = ROBOT_KEYS[robot]
+    curves = {arm: load_scores(out, robot, arm) for arm in ARMS}
+    steps = sorted(set(curves["cpg"]) | set(curves["raw"]))
+    lines = [f"### {spec.env_id} against `{spec.raw_env_id}`", ""]
+    lines += [
+        "| steps | CPG IQM [95% CI] | raw IQM [95% CI] | P(CPG > raw) [95% CI] | verdict |",
+        "| ---: | ---: | ---: | ---: | --- |",
+    ]
+    summary: dict[str, Any] = {"iqm": {}, "wins": [], "losses": []}
+    for step in steps:
+        cpg, raw = curves["cpg"].get(step, {}), curves["raw"].get(step, {})
+        cells = [_cell(cpg), _cell(raw)]
+        if len(cpg) >= 2 and len(raw) >= 2:
+            p, lo, hi = improvement_ci(np.array(list(cpg.values())), np.array(list(raw.values())))
+            cells += [f"{p:.2f} [{lo:.2f}, {hi:.2f}]", verdict(lo, hi)]
+            cpg_iqm, raw_iqm = iqm_ci(np.array(list(cpg.values())))[0], iqm_ci(
+                np.array(list(raw.values()))
+            )[0]
+            summary["iqm"][step] = (cpg_iqm, raw_iqm)
+            (summary["wins"] if cpg_iqm >= raw_iqm else summary["losses"]).append(step)
+        else:
+            cells += ["", "too few seeds"]
+        lines.append(f"| {step:,} | " + " | ".join(cells) + " |")
+    open_loop = [r["mean_return"] for r in read_results(out / f"{robot}_open_loop.jsonl")]
+    if open_loop:
+        lines += ["", f"Open-loop CPG baseline (no learning): {open_loop[-1]:.1f}."]
+    lines += _smoothness_lines(out, robot, summary)
+    lines += ["", f"![{robot} learning curves](learning_{robot}.png)", ""]
+    _plot(robot, curves, open_loop[-1] if open_loop else None)
+
+    raw_last = max(curves["raw"], default=None)
+    if raw_last == 1_000_000:
+        raw_mean = float(np.mean(list(curves["raw"][raw_last].values())))
+        ok = raw_mean >= PUBLISHED_RAW_1M[robot]
+        targets.append(
+            f"- {spec.raw_env_id} at 1M >= {PUBLISHED_RAW_1M[robot]:.0f} (published raw PPO): "
+            f"**{'met' if ok else 'missed'}**, mean {raw_mean:.1f} over "
+            f"{len(curves['raw'][raw_last])} seeds."
+        )
+    else:
+        targets.append(
+            f"- {spec.raw_env_id} at 1M >= {PUBLISHED_RAW_1M[robot]:.0f} (published raw PPO): "
+            f"**not yet measured** (raw runs reach {raw_last or 0:,} steps)."
+        )
+    compared = sorted(summary["iqm"])
+    losses = ", ".join(
+        f"{s:,} ({summary['iqm'][s][0]:.0f} vs {summary['iqm'][s][1]:.0f})"
+        for s in summary["losses"]
+    )
+    targets.append(
+        f"- {spec.env_id}, CPG IQM >= raw IQM at every checkpoint: "
+        + (
+            "**met** at " + ", ".join(f"{s:,}" for s in compared)
+            if compared and not summary["losses"]
+            else f"**missed** at {losses}"
+            if summary["losses"]
+            else "**not yet measured**"
+        )
+        + (f" (checkpoints measured: {len(compared)} of 5)" if len(compared) < 5 else "")
+        + "."
+    )
+    targets += summary.pop("targets", [])
+    return lines, summary
+
+
+def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[str]:
+    finals = {arm: final_metrics(out, robot, arm) for arm in ARMS}
+    if not (finals["cpg"] and finals["raw"]):
+        summary["targets"] = [
+            f"- {ROBOT_KEYS[robot].env_id}, Sm 5x lower and lower cost of transport: "
+            "**not yet measured** (no final evaluations with these metrics)."
+        ]
+        return []
+    keys = (
+        ("mean_return", "return", "{:.1f}"),
+        ("mean_smoothness_sm", "smoothness Sm", "{:.4f}"),
+        ("mean_command_jerk", "command jerk", "{:.5f}"),
+        ("mean_max_command_jump", "largest jump", "{:.3f}"),
+        ("mean_cost_of_transport", "cost of transport", "{:.3f}"),
+    )
+    mean = {arm: {k: float(np.mean([f[k] for f in finals[arm]])) for k, *_ in keys} for arm in ARMS}
+    lines = [
+        "",
+        f"Final policies (mean over {len(finals['cpg'])} CPG and {len(finals['raw'])} raw runs, "
+        "10 episodes each; commands are the applied actuator forces at physics rate):",
+        "",
+        "| | " + " | ".join(label for _, label, _ in keys) + " |",
+        "| --- |" + " ---: |" * len(keys),
+    ]
+    for arm in ARMS:
+        lines.append(
+            f"| {arm} | " + " | ".join(fmt.format(mean[arm][k]) for k, _, fmt in keys) + " |"
+        )
+    ratio = {k: mean["raw"][k] / mean["cpg"][k] for k, *_ in keys[1:] if mean["cpg"][k] > 0}
+    lines.append(
+        "| raw / CPG | | " + " | ".join(f"{ratio.get(k, float('nan')):.1f}x" for k, *_ in keys[1:])
+        + " |"
+    )
+    sm_ok = ratio.get("mean_smoothness_sm", 0) >= 5
+    cot_ok = mean["cpg"]["mean_cost_of_transport"] < mean["raw"]["mean_cost_of_transport"]
+    ret_ok = mean["cpg"]["mean_return"] >= mean["raw"]["mean_return"]
+    summary["sm_ratio"] = ratio.get("mean_smoothness_sm")
+    summary["cot"] = (mean["cpg"]["mean_cost_of_transport"], mean["raw"]["mean_cost_of_transport"])
+    summary["targets"] = [
+        f"- {ROBOT_KEYS[robot].env_id}, Sm at least 5x lower: **{'met' if sm_ok else 'missed'}** "
+        f"({ratio.get('mean_smoothness_sm', float('nan')):.1f}x); lower cost of transport: "
+        f"**{'met' if cot_ok else 'missed'}** ({summary['cot'][0]:.3f} vs {summary['cot'][1]:.3f}); "
+        f"at equal or higher return: **{'met' if ret_ok else 'missed'}** "
+        f"({mean['cpg']['mean_return']:.1f} vs {mean['raw']['mean_return']:.1f})."
+    ]
+    return lines
+
+
+def _plot(robot: str, curves: dict[str, dict[int, dict[int, float]]], open_loop: float | None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=80)
+    for arm, color in (("cpg", "C3"), ("raw", "0.4")):
+        points = [(s, iqm_ci(np.array(list(v.values())))) for s, v in sorted(curves[arm].items())]
+        if not points:
+            continue
+        x = np.array([s for s, _ in points])
+        iqm, lo, hi = (np.array([p[i] for _, p in points]) for i in range(3))
+        ax.plot(x, iqm, "o-", color=color, label=f"{arm} PPO (IQM)")
+        ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
+    if open_loop is not None:
+        ax.axhline(open_loop, color="C0", ls="--", lw=1, label="open-loop CPG")
+    ax.set(xlabel="environment steps", ylabel="return (10 episodes)")
+    ax.set_title(f"{ROBOT_KEYS[robot].env_id}: IQM over seeds, 95% bootstrap CI", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(ROOT / "docs" / f"learning_{robot}.png")
+    plt.close(fig)
+
+
+def aggregate_section(out: Path) -> list[str]:
+    """All robots at once, scores normalised by the raw arm's IQM at its last checkpoint."""
+    per_robot = {}
+    for robot in ROBOT_KEYS:
+        curves = {arm: load_scores(out, robot, arm) for arm in ARMS}
+        if not curves["raw"]:
+            return []
+        last = max(curves["raw"])
+        norm = iqm_ci(np.array(list(curves["raw"][last].values())))[0]
+        per_robot[robot] = (curves, norm, last)
+    steps = sorted(set.intersection(*(set(c["cpg"]) & set(c["raw"]) for c, _, _ in per_robot.values())))
+    lines = [
+        "### All robots",
+        "",
+        "Scores divided by each robot's raw IQM at its last checkpoint ("
+        + ", ".join(f"{r} {n:.1f} at {last:,}" for r, (_, n, last) in per_robot.items())
+        + "); seeds common to all robots.",
+        "",
+        "| steps | CPG IQM [95% CI] | raw IQM [95% CI] | P(CPG > raw) [95% CI] | verdict |",
+        "| ---: | ---: | ---: | ---: | --- |",
+    ]
+    from rliable import library as rly
+    from rliable import metrics
+
+    for step in steps:
+        seeds = sorted(set.intersection(*(
+            set(c["cpg"][step]) & set(c["raw"][step]) for c, _, _ in per_robot.values()
+        )))  # fmt: skip
+        if len(seeds) < 2:
+            continue
+        arrays = {
+            arm: np.array([[c[arm][step][s] / n for c, n, _ in per_robot.values()] for s in seeds])
+            for arm in ARMS
+        }
+        point, interval = rly.get_interval_estimates(
+            arrays, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=REPS, random_state=_rng()
+        )
+        p, lo, hi = improvement_ci(arrays["cpg"], arrays["raw"])
+        cells = [
+            f"{point[a][0]:.2f} [{interval[a][0, 0]:.2f}, {interval[a][1, 0]:.2f}]" for a in ARMS
+        ]
+        lines.append(
+            f"| {step:,} | {cells[0]} | {cells[1]} | {p:.2f} [{lo:.2f}, {hi:.2f}] | "
+            f"{verdict(lo, hi)} (n={len(seeds)}) |"
+        )
+    return lines + [""]
+
+
+def report(out: Path) -> tuple[str, str]:
+    """Markdown for docs/benchmarks.md and for the README's summary table."""
+    lines: list[str] = []
+    targets: list[str] = []
+    rows = []
+    for robot in ROBOT_KEYS:
+        section, summary = robot_section(out, robot, targets)
+        lines += section
+        rows.append((robot, summary))
+    lines += aggregate_section(out)
+    lines += ["### Targets", "", *targets, ""]
+    summary_lines = [
+        "| robot | CPG IQM at 50k | raw IQM at 50k | CPG IQM at 200k | raw IQM at 200k | "
+        "CPG / raw at 1M | Sm, raw / CPG |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for robot, s in rows:
+        def at(step: int, i: int, s: dict[str, Any] = s) -> str:
+            return f"{s['iqm'][step][i]:.0f}" if step in s["iqm"] else "(not run)"
+
+        one_m = (
+            f"{at(1_000_000, 0)} / {at(1_000_000, 1)}" if 1_000_000 in s["iqm"] else "(not run)"
+        )
+        sm = f"{s['sm_ratio']:.1f}x" if s.get("sm_ratio") else "(not measured)"
+        summary_lines.append(
+            f"| {ROBOT_KEYS[robot].name} | {at(50_000, 0)} | {at(50_000, 1)} | {at(200_000, 0)} | "
+            f"{at(200_000, 1)} | {one_m} | {sm} |"
+        )
+    return "\n".join(lines), "\n".join(summary_lines)
+
+
+def _replace_block(path: Path, start: str, end: str, body: str) -> None:
+    text = path.read_text()
+    block = f"{start}\n{body}\n{end}"
+    if start in text:
+        head, _, rest = text.partition(start)
+        _, _, tail = rest.partition(end)
+        text = head + block + tail
+    else:
+        text += "\n" + block + "\n"
+    path.write_text(text)
+
+
+def write_report(out: Path) -> None:
+    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
+        warnings.simplefilter("ignore", FutureWarning)
+        body, summary = report(out)
+    _replace_block(ROOT / "docs" / "benchmarks.md", MARK_START, MARK_END, body)
+    _replace_block(ROOT / "README.md", SUMMARY_START, SUMMARY_END, summary)
+    print("wrote docs/benchmarks.md, docs/learning_*.png and README.md's summary table")
