@@ -5,16 +5,19 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cpg_env import CPG
-from cpg_env.cpg import phase_shifts_for
+import cpg_env.cpg as cpg_module
+from cpg_env.cpg import CPG, BatchCPG, phase_shifts_for
 
 
-def doc_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """The document's B (n, n-1) and the tridiagonal pattern B B^T, written out by hand."""
+def chain_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The chain's B (n, n-1) and the tridiagonal pattern B B^T, written out by hand."""
     B = np.zeros((n, n - 1))
     for i in range(n - 1):
         B[i, i] = 1.0
@@ -32,10 +35,10 @@ def doc_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class RK4Reference:
-    """The equations of the CPG-core issue, integrated with RK4 and many substeps."""
+    """The equations of docs/cpg.md for the chain, integrated with RK4 and many substeps."""
 
     def __init__(self, n, R, omega, mu, a, dp, phi0, offset, b=None, substeps=400):
-        self.B, L = doc_matrices(n)
+        self.B, L = chain_matrices(n)
         self.A = -np.diag(mu) @ L
         self.mu, self.a = np.asarray(mu, float), np.asarray(a, float)
         self.b = self.a if b is None else np.asarray(b, float)
@@ -69,7 +72,8 @@ class RK4Reference:
         return self.r * np.sin(self.phi) + self.d
 
 
-def doc_cpg(n=5, **kwargs) -> CPG:
+def example_cpg(n=5, **kwargs) -> CPG:
+    """The original formulation's example: (n, 1) column vectors, typical mu and a."""
     defaults = dict(
         n=n,
         R=np.ones((n, 1)),
@@ -84,7 +88,8 @@ def doc_cpg(n=5, **kwargs) -> CPG:
     return CPG(**defaults)
 
 
-def test_document_example_verbatim():
+def test_column_vector_example_verbatim():
+    """The usage example of the original formulation, with its (n, 1) arrays, unchanged."""
     n_joints = 5
     cpg = CPG(
         n=n_joints,
@@ -166,7 +171,7 @@ def test_matches_fine_reference_through_switches_of_all_inputs():
 
 
 def test_reference_euler_is_not_exact():
-    """The test above can fail: the reference code's explicit Euler drifts far from it."""
+    """The test above can fail: explicit Euler at dt = 1 (the original update) drifts far."""
     n = 5
     ref = RK4Reference(
         n,
@@ -178,7 +183,7 @@ def test_reference_euler_is_not_exact():
         np.linspace(0, 3, n),
         np.zeros(n),
     )
-    B, L = doc_matrices(n)
+    B, L = chain_matrices(n)
     phi, worst = np.linspace(0, 3, n), 0.0
     for _ in range(50):
         phi = phi + 0.1 + (-0.5 * L) @ phi + 0.5 * B @ np.full(n - 1, 0.6)
@@ -205,7 +210,7 @@ def test_stable_and_convergent_at_large_dt(dt):
 def test_explicit_euler_is_unstable_where_exact_is_not():
     """Euler at dt = 5 with mu = 0.5 on a chain of 8 diverges; the exact update does not."""
     n = 8
-    _, L = doc_matrices(n)
+    _, L = chain_matrices(n)
     phi = np.arange(n) * 0.3
     for _ in range(100):
         phi = phi + 5.0 * (-0.5 * L @ phi)
@@ -230,8 +235,8 @@ def test_outputs_continuous_at_each_kind_of_switch(kind):
     assert np.abs(x[-1] - before).max() > 0.5  # the switch did take effect
 
 
-def test_document_two_channel_example_locks_to_a_common_frequency():
-    """Erratum 4: omega = [3, 4] cannot keep two frequencies; both lock to the 1/mu mean."""
+def test_two_channel_example_locks_to_a_common_frequency():
+    """docs/cpg.md, erratum 4: omega = [3, 4] cannot keep two frequencies; both lock to one."""
     mu, dt = np.array([0.5, 2.0]), 0.01
     cpg = CPG(2, R=[1, 2], omega=[3, 4], mu=mu, a=1.0, dp=math.pi, offset=[5, 6], dt=dt)
     cpg.rollout(5000)
@@ -272,8 +277,18 @@ def test_rollout_equals_repeated_updates():
         b.set_offset(a.offset)
 
 
+@pytest.fixture(params=["torch", "numpy"])
+def backend(request, monkeypatch):
+    """Each batch test runs on both kernels: torch's, and the NumPy fallback without torch."""
+    if request.param == "torch":
+        pytest.importorskip("torch")
+    else:
+        monkeypatch.setattr(cpg_module, "_import_torch", lambda: None)
+    return request.param
+
+
 @pytest.mark.parametrize("coupling", ["chain", [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2)]])
-def test_batch_rows_equal_single_cpgs(coupling):
+def test_batch_rows_equal_single_cpgs(coupling, backend):
     """The batch's structured update gives each row exactly what a single CPG computes."""
     rng = np.random.default_rng(3)
     rows, n = 6, 4
@@ -293,7 +308,8 @@ def test_batch_rows_equal_single_cpgs(coupling):
 
     R, omega, dp, off = inputs()
     phi0 = rng.uniform(0, 6, (rows, n))
-    batch = CPG(n, R, omega, dp=dp, init_phi=phi0, offset=off, batch_size=rows, **shared)
+    batch = BatchCPG(n, R, omega, dp=dp, init_phi=phi0, offset=off, batch_size=rows, **shared)
+    assert batch.backend == backend
     singles = [
         CPG(n, R[i], omega[i], dp=dp[i], init_phi=phi0[i], offset=off[i], **shared)
         for i in range(rows)
@@ -332,22 +348,86 @@ def test_batch_rows_equal_single_cpgs(coupling):
     for i, s in enumerate(singles):
         np.testing.assert_allclose(traj[:, i], s.rollout(5), atol=1e-12)
     check()
+    # One row of inputs for all: every row then follows the same targets.
+    u = np.hstack([omega[0], dp[0], R[0], off[0]])
+    batch.set_inputs(u, validate=False)
+    batch.rollout(3)
+    for s in singles:
+        s.set_inputs(u, validate=False)
+        s.rollout(3)
+    check()
 
 
-@pytest.mark.parametrize("batch_size", [None, 3])
-def test_pickle_and_deepcopy_continue_identically(batch_size):
+def test_batch_matches_the_fine_reference(backend):
+    """Rows of a batch against the RK4 reference directly, not only against single CPGs."""
+    rows, n, rng = 3, 5, np.random.default_rng(5)
+    mu, a = rng.uniform(0.2, 1.0, n), rng.uniform(0.05, 0.3, n)
+    R, omega = rng.uniform(0.5, 2, (rows, n)), rng.uniform(0.05, 0.2, (rows, n))
+    dp, phi0 = rng.uniform(-2, 2, (rows, n - 1)), rng.uniform(-1, 1, (rows, n))
+    off = rng.uniform(-1, 1, (rows, n))
+    batch = BatchCPG(n, R, omega, mu, a, dp, phi0, off, batch_size=rows)
+    refs = [
+        RK4Reference(n, R[i], omega[i], mu, a, dp[i], phi0[i], off[i], substeps=100)
+        for i in range(rows)
+    ]
+    batch.set_amp(R[::-1])
+    for i, ref in enumerate(refs):
+        ref.R = R[rows - 1 - i]
+    worst = 0.0
+    for _ in range(100):
+        batch.update()
+        for ref in refs:
+            ref.step(1.0)
+        want = np.array([ref.output() for ref in refs])
+        worst = max(worst, np.abs(batch.output() - want).max())
+    assert worst < 1e-6
+
+
+def test_batch_backends_agree_to_rounding(monkeypatch):
+    pytest.importorskip("torch")
+    kwargs = dict(n=6, R=np.linspace(0, 2, 6), omega=0.3, mu=0.7, a=0.4, dp=0.5, batch_size=50)
+    fast = BatchCPG(**kwargs)
+    monkeypatch.setattr(cpg_module, "_import_torch", lambda: None)
+    plain = BatchCPG(**kwargs)
+    assert (fast.backend, plain.backend) == ("torch", "numpy")
+    rng = np.random.default_rng(6)
+    for cpg in (fast, plain):
+        cpg.reset(np.linspace(0, 3, 6), at_rest=True)
+    for _ in range(20):
+        u = rng.uniform(0.1, 1.0, (50, 3 * 6 + 5))
+        for cpg in (fast, plain):
+            cpg.set_inputs(u)
+            cpg.update()
+        np.testing.assert_allclose(fast.output(), plain.output(), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(fast.rollout(4), plain.rollout(4), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(fast.state, plain.state, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: CPG(4, R=1.5, omega=0.3, mu=0.5, a=0.2, dp=0.4, dt=0.5),
+        lambda: BatchCPG(4, R=1.5, omega=0.3, mu=0.5, a=0.2, dp=0.4, dt=0.5, batch_size=3),
+    ],
+    ids=["CPG", "BatchCPG"],
+)
+def test_pickle_and_deepcopy_continue_identically(make):
     """Copies own their state: views into the internal buffer are rebuilt, not detached."""
-    cpg = CPG(4, R=1.5, omega=0.3, mu=0.5, a=0.2, dp=0.4, dt=0.5, batch_size=batch_size)
+    cpg = make()
     cpg.set_offset(0.7)
     for _ in range(70):  # past a phase wrap
         cpg.update()
     copies = [copy.deepcopy(cpg), pickle.loads(pickle.dumps(cpg))]
+    for c in copies:
+        assert type(c) is type(cpg)
     for _ in range(100):
         cpg.update()
         for c in copies:
             c.update()
             np.testing.assert_array_equal(c.output(), cpg.output())
+    xs = cpg.rollout(3)
     for c in copies:
+        np.testing.assert_array_equal(c.rollout(3), xs)
         np.testing.assert_array_equal(c.state, cpg.state)
 
 
@@ -357,8 +437,13 @@ def test_shapes_accepted():
         cpg = CPG(n, R=R, omega=0.1, mu=0.5, a=0.1, dp=np.zeros((n - 1, 1)))
         assert cpg.output().shape == (n, 1)
         assert cpg.R.shape == (n, 1)
-    batch = CPG(n, R=np.ones((7, n)), omega=0.1, mu=0.5, a=0.1, batch_size=7)
-    assert batch.output().shape == (7, n) and batch.dp.shape == (7, n - 1)
+        assert cpg.state.shape == (1, 5 * n)
+        assert cpg.rollout(4).shape == (4, n)
+    for R in (1.0, np.ones(n), np.ones((n, 1)), np.ones((7, n))):
+        batch = BatchCPG(n, R=R, omega=0.1, mu=0.5, a=0.1, batch_size=7)
+        assert batch.output().shape == (7, n) and batch.dp.shape == (7, n - 1)
+        assert batch.R.shape == (7, n) and batch.state.shape == (7, 5 * n)
+        assert batch.rollout(4).shape == (4, 7, n)
 
 
 def test_single_channel_is_valid():
@@ -465,7 +550,7 @@ BAD = [
 @pytest.mark.parametrize("kwargs, message", BAD)
 def test_bad_constructor_input_raises(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        doc_cpg(**kwargs)
+        example_cpg(**kwargs)
 
 
 @pytest.mark.parametrize("n", [0, -1, 2.5, True])
@@ -475,7 +560,7 @@ def test_bad_channel_count_raises(n):
 
 
 def test_bad_setter_input_raises_and_keeps_state():
-    cpg = doc_cpg()
+    cpg = example_cpg()
     state = cpg.state
     for call, message in [
         (lambda: cpg.set_amp(np.ones((4, 1))), "R must be"),
@@ -495,6 +580,53 @@ def test_bad_setter_input_raises_and_keeps_state():
 
 def test_batch_shape_errors_name_the_batch():
     with pytest.raises(ValueError, match=r"\(3, 4\), got shape \(2, 4\)"):
-        CPG(4, R=np.ones((2, 4)), omega=0.1, mu=0.5, a=0.1, batch_size=3)
-    with pytest.raises(ValueError, match="batch_size must be None or an integer >= 1"):
-        CPG(4, R=1.0, omega=0.1, mu=0.5, a=0.1, batch_size=0)
+        BatchCPG(4, R=np.ones((2, 4)), omega=0.1, mu=0.5, a=0.1, batch_size=3)
+    for bad in (0, -2, 2.0, True, None):
+        with pytest.raises(ValueError, match=f"batch_size must be an integer >= 1, got {bad!r}"):
+            BatchCPG(4, R=1.0, omega=0.1, mu=0.5, a=0.1, batch_size=bad)
+    with pytest.raises(TypeError, match="batch_size"):
+        BatchCPG(4, R=1.0, omega=0.1, mu=0.5, a=0.1)
+    with pytest.raises(TypeError, match="batch_size"):
+        CPG(4, R=1.0, omega=0.1, mu=0.5, a=0.1, batch_size=3)
+
+
+def test_bad_batch_setter_input_raises_and_keeps_state():
+    batch = BatchCPG(4, R=1.0, omega=0.1, mu=0.5, a=0.1, dp=0.2, batch_size=3)
+    state = batch.state
+    for call, message in [
+        (lambda: batch.set_amp(np.ones((4, 3))), r"R must be .* or \(3, 4\), got shape \(4, 3\)"),
+        (lambda: batch.set_amp(-np.ones((3, 4))), "R must be >= 0, got -1.0"),
+        (lambda: batch.set_phase_shift(np.ones((3, 4))), r"dp must be .*got shape \(3, 4\)"),
+        (lambda: batch.set_offset([[np.nan] * 4] * 3), r"offset must be finite.*\(0, 0\)"),
+        (lambda: batch.reset(np.ones((2, 4))), "init_phi must be"),
+        (lambda: batch.rollout(True), "steps must be an integer >= 1, got True"),
+        (lambda: batch.set_inputs(np.ones((2, 15))), r"u must have shape \(15,\) or \(3, 15\)"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            call()
+    np.testing.assert_array_equal(batch.state, state)
+    np.testing.assert_array_equal(batch.R, 1.0)
+
+
+def test_torch_is_imported_by_batches_only():
+    """The single CPG and the module are pure NumPy; only a batch reaches for torch."""
+    script = (
+        "import sys, pickle\n"
+        "import cpg_env.cpg as c\n"
+        "cpg = c.CPG(3, R=1.0, omega=0.1, mu=0.5, a=0.1)\n"
+        "cpg.update(); cpg.output(); cpg.rollout(5); pickle.loads(pickle.dumps(cpg))\n"
+        "assert 'torch' not in sys.modules, 'the single CPG imported torch'\n"
+        "batch = c.BatchCPG(3, R=1.0, omega=0.1, mu=0.5, a=0.1, batch_size=2)\n"
+        "print(batch.backend)\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=root, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        assert done.stdout.strip() == "numpy"
+    else:
+        assert done.stdout.strip() == "torch"
