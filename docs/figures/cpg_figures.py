@@ -1,9 +1,9 @@
-"""Regenerate the CPG document's five figures as PNGs in docs/.
+"""Regenerate the five CPG figures of docs/cpg.md and the README as PNGs in docs/.
 
-    python examples/cpg_figures.py [--out docs]
+    python docs/figures/cpg_figures.py [--out docs]
 
-Five channels, the document's parameters (omega = 0.1 rad per update, mu = 0.5, a = 0.1, one
-update per time unit), 600 updates with switches at updates 200 and 400.
+Five chained channels with the typical parameters (omega = 0.1 rad per update, mu = 0.5,
+a = 0.1, one update per time unit), 600 updates with switches at updates 200 and 400.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from cpg_env import CPG  # noqa: E402
+from cpg_env.cpg import CPG  # noqa: E402
 
 N, STEPS, SWITCHES = 5, 600, (200, 400)
 
@@ -40,7 +40,8 @@ FIGURES = {
 }
 
 
-def simulate(setters, values) -> np.ndarray:
+def simulate(setters: str | tuple[str, ...] | None, values: tuple) -> np.ndarray:
+    """The outputs after each of STEPS updates, switching inputs at SWITCHES."""
     cpg = CPG(N, R=1.0, omega=0.1, mu=0.5, a=0.1, dp=math.pi / 5)
     setters = (setters,) if isinstance(setters, str) else setters
     x = np.empty((STEPS, N))
@@ -57,7 +58,7 @@ def simulate(setters, values) -> np.ndarray:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs")
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1])
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for name, (title, setters, values) in FIGURES.items():
