@@ -16,6 +16,7 @@ import argparse
 import math
 import timeit
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -51,7 +52,7 @@ class ReferenceEuler:
         return self.r * np.sin(self.phi) + self.offset
 
 
-KW = dict(R=1.0, omega=0.1, mu=0.5, a=0.1, dp=math.pi / 5)
+KW: dict[str, Any] = dict(R=1.0, omega=0.1, mu=0.5, a=0.1, dp=math.pi / 5)
 
 
 def best(call: Callable[[], object], number: int, repeats: int) -> float:
