@@ -15,6 +15,8 @@ import pytest
 import cpg_env.cpg as cpg_module
 from cpg_env.cpg import CPG, BatchCPG, phase_shifts_for
 
+README = Path(__file__).resolve().parents[1] / "README.md"
+
 
 def chain_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The chain's B (n, n-1) and the tridiagonal pattern B B^T, written out by hand."""
@@ -630,3 +632,18 @@ def test_torch_is_imported_by_batches_only():
         assert done.stdout.strip() == "numpy"
     else:
         assert done.stdout.strip() == "torch"
+
+
+def test_readme_cpg_example_runs():
+    """The README's CPG example is executed here, so it cannot drift from the code."""
+    text = README.read_text()
+    section = text[text.index("## The CPG") :]
+    code = section[section.index("```python\n") + 10 :]
+    code = code[: code.index("```")]
+    namespace: dict = {}
+    exec(compile(code, str(README), "exec"), namespace)
+    assert namespace["x"].shape == (5, 1)
+    assert namespace["xs"].shape == (10, 5)
+    assert namespace["batch"].output().shape == (64, 5)
+    phi = namespace["cpg"].phi.ravel()
+    np.testing.assert_allclose(phi[:-1] - phi[1:], math.pi / 5, atol=1e-6)
