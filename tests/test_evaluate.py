@@ -1,0 +1,79 @@
+"""agents.metrics against signals whose numbers are worked out by hand from the definitions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.metrics import (
+    command_change,
+    command_jerk,
+    cost_of_transport,
+    max_command_jump,
+    smoothness_sm,
+)
+
+RATE = 100.0  # Hz
+T = np.arange(400) / RATE  # 4 s, so 5 Hz and 20 Hz fall on DFT bins (0.25 Hz apart)
+
+
+def test_sine_has_the_hand_computed_smoothness():
+    # One bin carries M = A = 2 at f = 5 Hz; n = 200 bins: Sm = 2 / (200 * 100) * 2 * 5 = 1e-3.
+    assert smoothness_sm(2.0 * np.sin(2 * np.pi * 5.0 * T), RATE) == pytest.approx(1e-3)
+
+
+def test_smoothness_grows_with_frequency_and_amplitude_and_ignores_an_offset():
+    slow = smoothness_sm(np.sin(2 * np.pi * 5.0 * T), RATE)
+    fast = smoothness_sm(np.sin(2 * np.pi * 20.0 * T), RATE)
+    assert fast == pytest.approx(4 * slow)
+    assert smoothness_sm(3.0 + np.sin(2 * np.pi * 5.0 * T), RATE) == pytest.approx(slow)
+    assert smoothness_sm(0.5 * np.sin(2 * np.pi * 5.0 * T), RATE) == pytest.approx(slow / 2)
+
+
+def test_smoothness_of_a_constant_is_zero_and_averages_over_actuators():
+    assert smoothness_sm(np.full((400, 3), 7.0), RATE) == pytest.approx(0.0, abs=1e-12)
+    two = np.stack([2.0 * np.sin(2 * np.pi * 5.0 * T), np.full_like(T, 1.0)], axis=1)
+    assert smoothness_sm(two, RATE) == pytest.approx(1e-3 / 2)
+
+
+def test_a_step_gives_its_jump_and_jerk():
+    force = np.zeros((10, 2))
+    force[5:, 1] = 4.0  # actuator 1 jumps by 4 between samples 4 and 5
+    assert max_command_jump(force) == 4.0
+    # first differences: one 4 among 9 x 2; second differences: +4 and -4 among 8 x 2
+    assert command_change(force) == pytest.approx(4.0 / 18)
+    assert command_jerk(force) == pytest.approx(8.0 / 16)
+    ramp = np.linspace(0.0, 9.0, 10)[:, None]
+    assert command_jerk(ramp) == pytest.approx(0.0)
+    assert max_command_jump(ramp) == pytest.approx(1.0)
+
+
+def test_constant_power_over_a_known_distance_gives_the_known_cost_of_transport():
+    # 2 actuators, |F v| = 3 N * 0.5 m/s each, 100 samples of 0.05 s: E = 2 * 1.5 * 5 s = 15 J.
+    forces, velocities = np.full((100, 2), 3.0), np.full((100, 2), -0.5)
+    cot = cost_of_transport(forces, velocities, dt=0.05, mass=2.0, gravity=9.81, distance=4.0)
+    assert cot == pytest.approx(15.0 / (2.0 * 9.81 * 4.0))
+    # half the distance, twice the cost; not moving forward has no finite cost per metre
+    assert cost_of_transport(forces, velocities, 0.05, 2.0, 9.81, 2.0) == pytest.approx(2 * cot)
+    assert math.isinf(cost_of_transport(forces, velocities, 0.05, 2.0, 9.81, 0.0))
+    assert math.isinf(cost_of_transport(forces, velocities, 0.05, 2.0, 9.81, -1.0))
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: smoothness_sm(np.zeros(1), RATE), "forces must have shape (T, nu) with T >= 2"),
+        (lambda: smoothness_sm(np.zeros(10), 0.0), "sample_rate must be > 0 Hz, got 0.0"),
+        (lambda: command_jerk(np.zeros((2, 1))), "with T >= 3, got (2, 1)"),
+        (
+            lambda: cost_of_transport(np.zeros((3, 2)), np.zeros((3, 1)), 0.1, 1.0, 9.8, 1.0),
+            "velocities must have the forces' shape (3, 2), got (3, 1)",
+        ),
+    ],
+)
+def test_bad_signals_are_refused_with_what_was_expected(call, message):
+    with pytest.raises(ValueError) as err:
+        call()
+    assert message in str(err.value)
