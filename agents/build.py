@@ -9,12 +9,11 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-from agents.config import ConfigError, validate
+from agents.config import ConfigError, load_run_config
 
 __all__ = ["Agent", "gym_id", "load_agent", "make_eval_env", "make_model", "make_training_env"]
 
@@ -36,11 +35,16 @@ def gym_id(env_id: str) -> str:
 
 
 def make_training_env(
-    config: dict[str, Any], monitor_dir: Path | None = None, stats: Path | None = None
+    config: dict[str, Any],
+    monitor_dir: Path | None = None,
+    stats: Path | None = None,
+    *,
+    append: bool = False,
 ) -> VecEnv:
     """The vectorised, seeded (and, if configured, normalised) training env.
 
-    ``stats``: continue from saved VecNormalize statistics (and append to the monitor CSVs).
+    ``stats``: continue from saved VecNormalize statistics. ``append``: continue the monitor
+    CSVs in ``monitor_dir`` instead of starting them afresh.
     """
     vec_cls = SubprocVecEnv if config["vec_env"] == "subproc" else DummyVecEnv
     venv = make_vec_env(
@@ -50,7 +54,7 @@ def make_training_env(
         vec_env_cls=vec_cls,
         env_kwargs=config["env_kwargs"],
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
-        monitor_kwargs={"override_existing": stats is None},
+        monitor_kwargs={"override_existing": not append},
     )
     if stats is not None:
         return VecNormalize.load(str(stats), venv)
@@ -103,30 +107,22 @@ def make_model(config: dict[str, Any], env: VecEnv, tensorboard_log: Path | None
 class Agent:
     """A trained policy with its frozen observation normalisation: ``act(obs) -> action``."""
 
-    def __init__(self, model: PPO, normalizer: VecNormalize | None, config: dict[str, Any]):
+    def __init__(self, model: PPO, normalizer: VecNormalize | None, config: dict[str, Any]) -> None:
         self.model, self.normalizer, self.config = model, normalizer, config
-        self.env_id, self.env_kwargs = config["env_id"], config["env_kwargs"]
+        self.env_id: str = config["env_id"]
+        self.env_kwargs: dict[str, Any] = config["env_kwargs"]
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         if self.normalizer is not None:
-            obs = self.normalizer.normalize_obs(obs)
+            obs = np.asarray(self.normalizer.normalize_obs(obs))
         action, _ = self.model.predict(obs, deterministic=deterministic)
         return action
-
-
-def read_run_config(run_dir: Path) -> dict[str, Any]:
-    path = Path(run_dir) / "config.yaml"
-    if not path.is_file():
-        raise ConfigError(f"not a run directory (no config.yaml): {run_dir}")
-    data = yaml.safe_load(path.read_text())
-    data.pop("versions", None)
-    return validate(data)
 
 
 def load_agent(run_dir: str | Path, best: bool = False, device: str = "cpu") -> Agent:
     """Load ``model.zip`` (or ``best_model.zip``) with the statistics saved beside it."""
     run_dir = Path(run_dir)
-    config = read_run_config(run_dir)
+    config = load_run_config(run_dir)
     prefix = "best_" if best else ""
     model_path = run_dir / f"{prefix}model.zip"
     if not model_path.is_file():

@@ -8,15 +8,24 @@ module's, ``ppo`` keys are Stable-Baselines3 ``PPO`` arguments, ``env_kwargs`` g
 from __future__ import annotations
 
 import copy
+import functools
 import inspect
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import yaml
-from stable_baselines3 import PPO
 
-__all__ = ["ConfigError", "default_config", "load_config", "apply_overrides", "validate"]
+__all__ = [
+    "ConfigError",
+    "apply_overrides",
+    "default_config",
+    "load_config",
+    "load_run_config",
+    "read_mapping",
+    "validate",
+]
 
 
 class ConfigError(ValueError):
@@ -41,27 +50,44 @@ def default_config() -> dict[str, Any]:
     }
 
 
-# PPO arguments a config may set (everything but what train.py wires itself).
-PPO_KEYS = tuple(
-    name
-    for name in inspect.signature(PPO.__init__).parameters
-    if name not in {"self", "policy", "env", "tensorboard_log", "seed", "device", "verbose"}
-    and not name.startswith("_")
-)
+# PPO arguments a config may set (everything but what train.py wires itself). Read from the
+# signature on first use, so that a config without a ``ppo`` section, and every error found
+# before it, answers without importing Stable-Baselines3 and torch (seconds).
+_WIRED = {"self", "policy", "env", "tensorboard_log", "seed", "device", "verbose"}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
-SECTION_KEYS = {
-    "normalize_kwargs": ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"),
-    "eval": ("freq", "episodes"),
-    "ppo": PPO_KEYS,
-}
+
+
+@functools.cache
+def ppo_parameters() -> dict[str, inspect.Parameter]:
+    """The ``PPO.__init__`` parameters a config's ``ppo`` section may set, by name."""
+    from stable_baselines3 import PPO
+
+    return {
+        name: p
+        for name, p in inspect.signature(PPO.__init__).parameters.items()
+        if name not in _WIRED and not name.startswith("_")
+    }
+
+
+def section_keys(section: str) -> tuple[str, ...] | None:
+    """The keys a section of the config may hold (``None``: any, as ``env_kwargs``)."""
+    if section == "ppo":
+        return tuple(ppo_parameters())
+    return {
+        "normalize_kwargs": ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"),
+        "eval": ("freq", "episodes"),
+    }.get(section)
+
+
 CHOICES = {"vec_env": ("dummy", "subproc"), "device": ("cpu", "cuda", "auto")}
 
 
-def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> dict[str, Any]:
-    """Read a YAML config over the defaults, apply ``key.sub=value`` overrides, validate."""
+def read_mapping(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """The YAML mapping in ``path``; a missing, unreadable, empty or non-mapping file is a
+    :class:`ConfigError` that names the file."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file not found: {path}")
+        raise ConfigError(f"{what} file not found: {path}")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
@@ -70,13 +96,35 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
         raise ConfigError(
             f"{path} is not valid YAML{where}: {getattr(err, 'problem', err)}"
         ) from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path} is not a text file (expected a YAML {what})") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path} must hold a mapping of keys, got {type(data).__name__}")
-    config = merge(default_config(), data)
+    return data
+
+
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Read a YAML config over the defaults, apply ``key.sub=value`` overrides, validate."""
+    config = merge(default_config(), read_mapping(path))
     apply_overrides(config, overrides)
     return validate(config)
+
+
+def load_run_config(run_dir: str | Path) -> dict[str, Any]:
+    """The resolved config a run directory was trained with (its ``config.yaml``), validated."""
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise ConfigError(f"not a run directory (no config.yaml): {run_dir}")
+    data = read_mapping(path, "run config")
+    if not data:
+        raise ConfigError(f"{path} is empty; expected the run's resolved config")
+    data.pop("versions", None)
+    try:
+        return validate(merge(default_config(), data))
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
 
 
 def _deep_update(target: dict[str, Any], data: dict[str, Any]) -> None:
@@ -96,19 +144,19 @@ def merge(base: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:
         if isinstance(base[key], dict):
             if not isinstance(value, dict):
                 raise ConfigError(f"{key} must be a mapping, got {value!r}")
-            valid = SECTION_KEYS.get(key)
-            for sub in value if valid else ():
-                if sub not in valid:
-                    raise ConfigError(
-                        f"unknown config key '{key}.{sub}'; valid keys: {', '.join(valid)}"
-                    )
+            valid = section_keys(key) if value else None
+            unknown = [sub for sub in value if valid is not None and sub not in valid]
+            if valid is not None and unknown:
+                raise ConfigError(
+                    f"unknown config key '{key}.{unknown[0]}'; valid keys: {', '.join(valid)}"
+                )
             _deep_update(out[key], value)
         else:
             out[key] = copy.deepcopy(value)
     return out
 
 
-def apply_overrides(config: dict[str, Any], overrides) -> dict[str, Any]:
+def apply_overrides(config: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
     """Apply ``a.b=value`` strings (values parsed as YAML) to ``config`` in place."""
     for item in overrides:
         key, sep, text = item.partition("=")
@@ -128,7 +176,7 @@ def apply_overrides(config: dict[str, Any], overrides) -> dict[str, Any]:
     return config
 
 
-def _number(name: str, value, kind: type) -> float | int:
+def _number(name: str, value: Any, kind: type) -> float | int:
     # PyYAML reads 3e-4 (no dot) as a string; accept numeric strings for numbers.
     if isinstance(value, str):
         try:
@@ -145,9 +193,24 @@ def _number(name: str, value, kind: type) -> float | int:
 
 
 def validate(config: dict[str, Any]) -> dict[str, Any]:
-    """Check types and choices against the defaults; return the config with numbers coerced."""
-    defaults = default_config()
-    for key, default in defaults.items():
+    """Check types and choices against the defaults, build the env once from ``env_id`` and
+    ``env_kwargs``; return the config with numbers coerced."""
+    _check_types(config)
+    for key, choices in CHOICES.items():
+        if config[key] not in choices:
+            raise ConfigError(f"{key} must be one of {', '.join(choices)}, got {config[key]!r}")
+    for key in ("n_envs", "total_timesteps", "checkpoint_freq"):
+        if config[key] < 1:
+            raise ConfigError(f"{key} must be >= 1, got {config[key]}")
+    for sub in ("freq", "episodes"):
+        config["eval"][sub] = _number(f"eval.{sub}", config["eval"][sub], int)
+    _check_ppo(config["ppo"])
+    _check_env(config["env_id"], config["env_kwargs"])
+    return config
+
+
+def _check_types(config: dict[str, Any]) -> None:
+    for key, default in default_config().items():
         value = config[key]
         if isinstance(default, bool):
             if not isinstance(value, bool):
@@ -158,31 +221,45 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
             raise ConfigError(f"{key} must be a string, got {value!r}")
         elif isinstance(default, dict) and not isinstance(value, dict):
             raise ConfigError(f"{key} must be a mapping, got {value!r}")
-    for key, choices in CHOICES.items():
-        if config[key] not in choices:
-            raise ConfigError(f"{key} must be one of {', '.join(choices)}, got {config[key]!r}")
-    for key in ("n_envs", "total_timesteps", "checkpoint_freq"):
-        if config[key] < 1:
-            raise ConfigError(f"{key} must be >= 1, got {config[key]}")
-    for sub in ("freq", "episodes"):
-        config["eval"][sub] = _number(f"eval.{sub}", config["eval"][sub], int)
-    for key, value in config["ppo"].items():
-        if key not in PPO_KEYS:
-            raise ConfigError(f"unknown config key 'ppo.{key}'; valid keys: {', '.join(PPO_KEYS)}")
-        default = inspect.signature(PPO.__init__).parameters[key].default
+
+
+def _check_ppo(ppo: dict[str, Any]) -> None:
+    if not ppo:
+        return
+    parameters = ppo_parameters()
+    for key, value in ppo.items():
+        if key not in parameters:
+            raise ConfigError(
+                f"unknown config key 'ppo.{key}'; valid keys: {', '.join(parameters)}"
+            )
+        default = parameters[key].default
         if isinstance(default, (int, float)) and not isinstance(default, bool):
-            config["ppo"][key] = _number(f"ppo.{key}", value, type(default))
-    activation = config["ppo"].get("policy_kwargs", {}).get("activation_fn")
+            ppo[key] = _number(f"ppo.{key}", value, type(default))
+    policy_kwargs = ppo.get("policy_kwargs") or {}
+    if not isinstance(policy_kwargs, dict):
+        raise ConfigError(f"ppo.policy_kwargs must be a mapping, got {policy_kwargs!r}")
+    activation = policy_kwargs.get("activation_fn")
     if activation is not None and activation not in ACTIVATIONS:
         raise ConfigError(
             f"ppo.policy_kwargs.activation_fn must be one of {', '.join(ACTIVATIONS)}, "
             f"got {activation!r}"
         )
-    env_id = config["env_id"]
-    registry_id = env_id.split(":", 1)[-1]
+
+
+def _check_env(env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """Build the env once, so that a bad keyword or value stops here, in one line, rather
+    than in a vectorised worker with a traceback."""
     import cpg_env  # noqa: F401  registers the ids
 
+    registry_id = env_id.split(":", 1)[-1]
     if registry_id not in gym.registry:
         known = ", ".join(sorted(i for i in gym.registry if i.startswith("cpg_env/")))
         raise ConfigError(f"unknown env_id {env_id!r}; registered cpg_env ids: {known}")
-    return config
+    try:
+        env = gym.make(registry_id, **env_kwargs)
+    except (TypeError, ValueError) as err:
+        # gymnasium.make appends the creator and all its kwargs to a TypeError; the env's own
+        # message already names the keyword and the valid ones.
+        message = str(err).split(" was raised from the environment creator", 1)[0]
+        raise ConfigError(f"env_kwargs: {message}") from None
+    env.close()
