@@ -14,8 +14,9 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-from agents.config import ConfigError, apply_overrides, load_config, validate
+from agents.config import ConfigError, apply_overrides, load_config, load_run_config, validate
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -43,44 +44,66 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
+def summary_line(summary: dict[str, Any]) -> str:
+    """The last line a run prints, with why the step count differs from the one asked for."""
+    steps, asked = summary["timesteps"], summary["requested_timesteps"]
+    count = f"{steps} steps"
+    if not summary["interrupted"] and steps != asked:
+        if summary["start_timesteps"] >= asked:
+            count += f" (the run already had {summary['start_timesteps']}; asked for {asked})"
+        else:
+            count += (
+                f" (PPO trains whole rollouts of n_steps x n_envs = {summary['rollout_steps']};"
+                f" asked for {asked})"
+            )
+    last = "none" if summary["last_eval"] is None else f"{summary['last_eval']:.1f}"
+    state = "interrupted, saved" if summary["interrupted"] else "done"
+    return (
+        f"{state}: {count} in {summary['wall_time_s']:.0f} s, last evaluation {last}, "
+        f"run directory {summary['run_dir']}"
+    )
+
+
+def start_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The config file with ``--set`` and the command-line options applied, validated."""
+    config = load_config(args.config, args.set)
+    cli = {
+        "total_timesteps": args.total_timesteps,
+        "seed": args.seed,
+        "n_envs": args.n_envs,
+        "device": args.device,
+    }
+    apply_overrides(config, [f"{k}={v}" for k, v in cli.items() if v is not None])
+    return validate(config)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    # Imported here so that --help and argument errors answer at once.
-    from agents.training import train
-
     try:
+        # Imported after the config is read, so that --help and input errors answer at once,
+        # without loading torch.
         if args.resume is not None:
-            run_dir, config = args.resume, None
+            load_run_config(args.resume)  # a damaged run directory answers before torch loads
+            from agents.training import resume_run
+
+            summary = resume_run(
+                args.resume,
+                total_timesteps=args.total_timesteps,
+                progress_bar=not args.no_progress,
+            )
         else:
-            config = load_config(args.config, args.set)
-            cli = {
-                "total_timesteps": args.total_timesteps,
-                "seed": args.seed,
-                "n_envs": args.n_envs,
-                "device": args.device,
-            }
-            apply_overrides(config, [f"{k}={v}" for k, v in cli.items() if v is not None])
-            validate(config)
+            config = start_config(args)
             stamp = time.strftime("%Y%m%d-%H%M%S")
             run_dir = (
                 args.run_dir or Path("runs") / f"{args.config.stem}__s{config['seed']}__{stamp}"
             )
-        summary = train(
-            config,
-            run_dir,
-            resume=args.resume is not None,
-            total_timesteps=args.total_timesteps,
-            progress_bar=not args.no_progress,
-        )
+            from agents.training import start_run
+
+            summary = start_run(config, run_dir, progress_bar=not args.no_progress)
     except (ConfigError, OSError) as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
-    last = "none" if summary["last_eval"] is None else f"{summary['last_eval']:.1f}"
-    state = "interrupted, saved" if summary["interrupted"] else "done"
-    print(
-        f"{state}: {summary['timesteps']} steps in {summary['wall_time_s']:.0f} s, "
-        f"last evaluation {last}, run directory {summary['run_dir']}"
-    )
+    print(summary_line(summary))
     return 130 if summary["interrupted"] else 0
 
 

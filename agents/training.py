@@ -19,10 +19,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.utils import set_random_seed
 
-from agents.build import make_eval_env, make_model, make_training_env, read_run_config
-from agents.config import ConfigError
+from agents.build import make_eval_env, make_model, make_training_env
+from agents.config import ConfigError, load_run_config
 
-__all__ = ["train", "versions"]
+__all__ = ["resume_run", "start_run", "train", "versions"]
 
 PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy")
 
@@ -64,49 +64,82 @@ def _resume_evaluations(callback: EvalCallback, path: Path) -> None:
         callback.best_mean_reward = max(float(np.mean(r)) for r in callback.evaluations_results)
 
 
+def start_run(
+    config: dict[str, Any], run_dir: str | Path, *, progress_bar: bool = True
+) -> dict[str, Any]:
+    """Train a fresh PPO agent on ``config`` into the new (or empty) ``run_dir``.
+
+    Writes ``config`` with the package versions to ``run_dir/config.yaml`` first. Returns the
+    summary of :func:`resume_run`. Ctrl-C saves the model and its statistics before returning,
+    with ``summary["interrupted"]`` set.
+    """
+    run_dir = Path(run_dir)
+    if run_dir.exists() and any(run_dir.iterdir()):
+        raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _write_config(config, run_dir)
+    set_random_seed(config["seed"])
+    venv = make_training_env(config, monitor_dir=run_dir / "monitor")
+    model = make_model(config, venv, tensorboard_log=run_dir / "tb")
+    return _learn(model, config, run_dir, resume=False, progress_bar=progress_bar)
+
+
+def resume_run(
+    run_dir: str | Path, *, total_timesteps: int | None = None, progress_bar: bool = True
+) -> dict[str, Any]:
+    """Continue the run in ``run_dir`` up to ``total_timesteps`` (default: its config's).
+
+    Loads ``model.zip`` and ``vecnormalize.pkl`` and continues the same timestep counter, the
+    monitor CSVs and the evaluation log (and its best score). A new ``total_timesteps`` is
+    recorded in ``config.yaml``.
+    """
+    run_dir = Path(run_dir)
+    config = load_run_config(run_dir)
+    if total_timesteps is not None:
+        config["total_timesteps"] = int(total_timesteps)
+    for name in ("model.zip",) + (("vecnormalize.pkl",) if config["normalize"] else ()):
+        if not (run_dir / name).is_file():
+            raise ConfigError(f"cannot resume {run_dir}: no {name}")
+    _write_config(config, run_dir)
+    set_random_seed(config["seed"])
+    stats = run_dir / "vecnormalize.pkl" if config["normalize"] else None
+    venv = make_training_env(config, monitor_dir=run_dir / "monitor", stats=stats, append=True)
+    model = PPO.load(
+        run_dir / "model.zip",
+        env=venv,
+        device=config["device"],
+        tensorboard_log=str(run_dir / "tb"),
+    )
+    return _learn(model, config, run_dir, resume=True, progress_bar=progress_bar)
+
+
 def train(
     config: dict[str, Any] | None,
-    run_dir: Path,
+    run_dir: str | Path,
     *,
     resume: bool = False,
     total_timesteps: int | None = None,
     progress_bar: bool = True,
 ) -> dict[str, Any]:
-    """Train (or, with ``resume``, continue) PPO; return a summary dict.
-
-    A fresh run writes ``config`` to ``run_dir/config.yaml``. A resumed run reads its config
-    from there, loads ``model.zip`` and ``vecnormalize.pkl`` and continues the same timestep
-    counter up to ``total_timesteps`` (default: the config's). Ctrl-C saves the model and its
-    statistics before returning, with ``summary["interrupted"]`` set.
-    """
-    run_dir = Path(run_dir)
+    """:func:`start_run` with ``config``, or with ``resume`` :func:`resume_run` (``config``
+    is then read from the run directory and must be ``None``)."""
     if resume:
-        config = read_run_config(run_dir)
-        if total_timesteps is not None:
-            config["total_timesteps"] = int(total_timesteps)
-        for name in ("model.zip",) + (("vecnormalize.pkl",) if config["normalize"] else ()):
-            if not (run_dir / name).is_file():
-                raise ConfigError(f"cannot resume {run_dir}: no {name}")
-    else:
-        if run_dir.exists() and any(run_dir.iterdir()):
-            raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
-        run_dir.mkdir(parents=True, exist_ok=True)
+        if config is not None:
+            raise ValueError("config must be None when resuming (it is read from the run)")
+        return resume_run(run_dir, total_timesteps=total_timesteps, progress_bar=progress_bar)
+    if config is None:
+        raise ValueError("config must be a config dict to start a run, got None")
+    if total_timesteps is not None:
+        config = {**config, "total_timesteps": int(total_timesteps)}
+    return start_run(config, run_dir, progress_bar=progress_bar)
+
+
+def _write_config(config: dict[str, Any], run_dir: Path) -> None:
     record = {**config, "versions": versions()}
     (run_dir / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
 
-    set_random_seed(config["seed"])
-    stats = run_dir / "vecnormalize.pkl" if resume and config["normalize"] else None
-    venv = make_training_env(config, monitor_dir=run_dir / "monitor", stats=stats)
-    if resume:
-        model = PPO.load(
-            run_dir / "model.zip",
-            env=venv,
-            device=config["device"],
-            tensorboard_log=str(run_dir / "tb"),
-        )
-    else:
-        model = make_model(config, venv, tensorboard_log=run_dir / "tb")
 
+def _callbacks(config: dict[str, Any], run_dir: Path, resume: bool) -> list[BaseCallback]:
     n_envs = config["n_envs"]
     evaluation = EvalCallback(
         make_eval_env(config, seed=config["seed"] + 10_000),
@@ -126,14 +159,25 @@ def train(
         name_prefix="model",
         save_vecnormalize=config["normalize"],
     )
+    return [evaluation, checkpoints]
 
-    remaining = config["total_timesteps"] - model.num_timesteps
+
+def _learn(
+    model: PPO, config: dict[str, Any], run_dir: Path, *, resume: bool, progress_bar: bool
+) -> dict[str, Any]:
+    """Learn up to the config's ``total_timesteps``, save, and sum up (the shared step)."""
+    callbacks = _callbacks(config, run_dir, resume)
+    evaluation = callbacks[0]
+    assert isinstance(evaluation, EvalCallback)
+    venv = model.get_env()
+    start_steps = model.num_timesteps
+    remaining = config["total_timesteps"] - start_steps
     start, interrupted = time.perf_counter(), False
     try:
         if remaining > 0:
             model.learn(
                 remaining,
-                callback=[evaluation, checkpoints],
+                callback=callbacks,
                 progress_bar=progress_bar,
                 reset_num_timesteps=not resume,
                 tb_log_name="PPO",
@@ -142,15 +186,21 @@ def train(
         interrupted = True
     finally:
         model.save(run_dir / "model.zip")
-        if config["normalize"]:
-            model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
-        venv.close()
+        normalizer = model.get_vec_normalize_env()
+        if normalizer is not None:
+            normalizer.save(str(run_dir / "vecnormalize.pkl"))
+        if venv is not None:
+            venv.close()
+    results = evaluation.evaluations_results
     return {
         "run_dir": str(run_dir),
         "timesteps": int(model.num_timesteps),
+        "requested_timesteps": int(config["total_timesteps"]),
+        "start_timesteps": int(start_steps),
+        # PPO collects whole rollouts, so it stops at the first multiple of this at or past
+        # the requested count.
+        "rollout_steps": int(model.n_steps * model.n_envs),
         "wall_time_s": time.perf_counter() - start,
-        "last_eval": None
-        if not evaluation.evaluations_results
-        else float(np.mean(evaluation.evaluations_results[-1])),
+        "last_eval": None if not results else float(np.mean(results[-1])),
         "interrupted": interrupted,
     }
