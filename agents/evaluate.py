@@ -1,13 +1,12 @@
 """Evaluate a trained run, or the open-loop CPG baseline, over seeded episodes.
 
     python -m agents.evaluate RUN_DIR [--episodes N] [--seed S] [--stochastic] [--best]
-        [--json PATH] [--video PATH.mp4] [--plot PATH.png]
+        [--json PATH] [--video PATH.mp4] [--video-frames N] [--camera NAME] [--plot PATH.png]
     python -m agents.evaluate --open-loop ENV_ID [--params YAML] [--episodes N] [--json PATH]
 
-Deterministic actions by default. Prints a table (return, episode length, forward speed, mean
-|change| and mean |second difference| of the applied joint commands per physics step) and
-writes JSON with ``mean_return``,
-``std_return`` and one entry per episode. Same seed, same numbers.
+Deterministic actions by default; same seed, same numbers. Prints a table per episode (return,
+length, forward speed, and the smoothness and energy numbers of :mod:`agents.metrics` computed
+on the actuator forces applied at each physics step) and writes the same as JSON.
 """
 
 from __future__ import annotations
@@ -17,30 +16,81 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
+import gymnasium as gym
+import mujoco
 import numpy as np
 import yaml
 
-from agents.config import ConfigError
+import cpg_env  # noqa: F401  registers the ids that agents name
+from agents import metrics
+from agents.config import ConfigError, load_run_config
 
-__all__ = ["evaluate", "main"]
+__all__ = ["Policy", "evaluate", "main"]
+
+TRACK_CAMERA = "track"  # the robots' camera that follows the torso (mode trackcom)
+ZOOM_S = 3.0  # seconds shown in the plots' zoomed panels: a few gait cycles
+EPISODE_KEYS = (
+    "command_change",
+    "command_jerk",
+    "max_command_jump",
+    "smoothness_sm",
+    "cost_of_transport",
+)
 
 
-def channel_actuators(env) -> np.ndarray:
+class Policy(Protocol):
+    """What evaluate needs of an agent (a trained :class:`~agents.build.Agent` or the
+    open-loop one): the env it acts in and ``act(obs) -> action``."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+
+    def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray: ...
+
+
+def channel_actuators(env: gym.Env) -> np.ndarray:
     """Actuator indices in channel order (the CPG's), or in actuator order for a raw robot."""
     try:
-        return env.get_wrapper_attr("actuators")
+        return np.asarray(env.get_wrapper_attr("actuators"))
     except AttributeError:
-        return np.arange(env.unwrapped.model.nu)
+        return np.arange(env.unwrapped.model.nu)  # type: ignore[attr-defined]
 
 
-def run_episode(env, agent, seed: int, deterministic: bool, frames: list | None = None) -> dict:
+class Recorder:
+    """Rendered frames of the first ``limit`` env steps, with a progress bar on stderr."""
+
+    def __init__(self, limit: int) -> None:
+        from tqdm import tqdm
+
+        self.limit, self.frames = limit, []  # type: ignore[var-annotated]
+        self.bar = tqdm(total=limit, desc="rendering video", unit="frame")
+
+    def add(self, env: gym.Env) -> None:
+        if len(self.frames) < self.limit:
+            self.frames.append(env.render())
+            self.bar.update()
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def run_episode(
+    env: gym.Env,
+    agent: Policy,
+    seed: int,
+    deterministic: bool,
+    recorder: Recorder | None = None,
+) -> dict[str, Any]:
     """One episode; returns its numbers and, for plots, its command and joint traces."""
-    obs, _ = env.reset(seed=seed)
-    robot = env.unwrapped
-    joints = robot.model.jnt_qposadr[robot.model.actuator_trnid[channel_actuators(env), 0]]
-    total, length, speeds, commands, targets, angles = 0.0, 0, [], [], [], []
+    obs, info = env.reset(seed=seed)
+    robot: Any = env.unwrapped
+    model, data = robot.model, robot.data
+    joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
+    start_x = float(info["x_position"])
+    total, length, speeds, forces, targets, angles = 0.0, 0, [], [], [], []
+    step_forces, step_velocities = [], []
     done = False
     while not done:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
@@ -48,142 +98,248 @@ def run_episode(env, agent, seed: int, deterministic: bool, frames: list | None 
         length += 1
         done = terminated or truncated
         speeds.append(info.get("x_velocity", np.nan))
-        commands.extend(info["actuator_force"])
+        forces.extend(info["actuator_force"])
         if "cpg_output" in info:
             targets.extend(info["cpg_output"])
-        angles.append(robot.data.qpos[joints].copy())
-        if frames is not None:
-            frames.append(env.render())
-    commands = np.array(commands)
+        angles.append(data.qpos[joints].copy())
+        # Power is sampled once per env step, for CPG robots and raw twins alike.
+        step_forces.append(data.actuator_force.copy())
+        step_velocities.append(data.actuator_velocity.copy())
+        if recorder is not None:
+            recorder.add(env)
+    force = np.array(forces)
+    distance = float(info["x_position"]) - start_x
     return {
         "return": total,
         "length": length,
         "forward_speed": float(np.nanmean(speeds)),
-        "command_change": float(np.abs(np.diff(commands, axis=0)).mean()),
-        # Second difference: zero for a command that changes at a steady rate, large at jumps.
-        "command_jerk": float(np.abs(np.diff(commands, n=2, axis=0)).mean()),
-        "_trace": {"commands": commands, "targets": np.array(targets), "angles": np.array(angles)},
+        "distance": distance,
+        "command_change": metrics.command_change(force),
+        "command_jerk": metrics.command_jerk(force),
+        "max_command_jump": metrics.max_command_jump(force),
+        "smoothness_sm": metrics.smoothness_sm(force, 1.0 / model.opt.timestep),
+        "cost_of_transport": metrics.cost_of_transport(
+            np.array(step_forces),
+            np.array(step_velocities),
+            dt=robot.dt,
+            mass=mujoco.mj_getTotalmass(model),
+            gravity=float(np.linalg.norm(model.opt.gravity)),
+            distance=distance,
+        ),
+        "_trace": {"commands": force, "targets": np.array(targets), "angles": np.array(angles)},
     }
 
 
+def render_kwargs(env_id: str, env_kwargs: dict[str, Any], camera: str | None) -> dict[str, Any]:
+    """``gymnasium.make`` keywords that render frames from ``camera``: by default the robot's
+    tracking camera if its model has one, else the free default camera."""
+    if camera is None and ("camera_name" in env_kwargs or "camera_id" in env_kwargs):
+        return {"render_mode": "rgb_array"}  # the config chose its camera itself
+    probe = gym.make(env_id, **env_kwargs)
+    model = probe.unwrapped.model  # type: ignore[attr-defined]
+    names = [model.camera(i).name for i in range(model.ncam)]
+    probe.close()
+    if camera is None:
+        camera = TRACK_CAMERA if TRACK_CAMERA in names else None
+    elif camera not in names:
+        raise ConfigError(
+            f"--camera must name a camera of {env_id}'s model "
+            f"({', '.join(names) if names else 'it has none'}), got {camera!r}"
+        )
+    return {"render_mode": "rgb_array", **({} if camera is None else {"camera_name": camera})}
+
+
 def evaluate(
-    agent,
+    agent: Policy,
     episodes: int = 10,
     seed: int = 0,
     deterministic: bool = True,
     video: Path | None = None,
     plot: Path | None = None,
+    *,
+    camera: str | None = None,
+    video_frames: int | None = None,
 ) -> dict[str, Any]:
-    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results."""
-    import gymnasium as gym
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results.
 
-    env_id, env_kwargs = agent.env_id, agent.env_kwargs
+    ``video``: an MP4 of the first ``video_frames`` env steps of the first episode (default
+    all of it), rendered headless from ``camera`` (default the robot's tracking camera).
+    ``plot``: a PNG of the first episode's CPG outputs (or motor commands) and joint angles.
+    The ``mean_*`` entries are means over episodes (``mean_max_command_jump`` too: the mean
+    of each episode's largest jump); ``mean_cost_of_transport`` is ``inf`` if any episode did
+    not move forward.
+    """
+    env_id, env_kwargs = agent.env_id.split(":", 1)[-1], dict(agent.env_kwargs)
+    recorder = None
     if video is not None:
-        os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering
-        env_kwargs = {**env_kwargs, "render_mode": "rgb_array"}
-    env = gym.make(env_id.split(":", 1)[-1], **env_kwargs)
-    results, frames = [], ([] if video is not None else None)
-    for k in range(episodes):
-        results.append(run_episode(env, agent, seed + k, deterministic, frames if k == 0 else None))
+        # Headless rendering; set here, where frames are rendered, and only if unset.
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        env_kwargs.update(render_kwargs(env_id, env_kwargs, camera))
+    env = gym.make(env_id, **env_kwargs)
     if video is not None:
+        limit = video_frames or (env.spec.max_episode_steps if env.spec else None) or 1000
+        recorder = Recorder(limit)
+    try:
+        results = [
+            run_episode(env, agent, seed + k, deterministic, recorder if k == 0 else None)
+            for k in range(episodes)
+        ]
+    finally:
+        if recorder is not None:
+            recorder.close()
+    if video is not None and recorder is not None:
         import imageio.v2 as imageio
 
         video.parent.mkdir(parents=True, exist_ok=True)
-        imageio.mimsave(video, frames, fps=env.metadata.get("render_fps", 25))
+        imageio.mimsave(video, recorder.frames, fps=env.metadata.get("render_fps", 25))
     if plot is not None:
         plot_episode(results[0]["_trace"], env, plot)
     env.close()
+    return summarise(agent.env_id, deterministic, seed, results)
+
+
+def summarise(
+    env_id: str, deterministic: bool, seed: int, results: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The JSON of an evaluation: means over episodes, then one entry per episode."""
     returns = np.array([r["return"] for r in results])
+
+    def mean(key: str) -> float:
+        return float(np.mean([r[key] for r in results]))
+
     return {
         "env_id": env_id,
         "deterministic": deterministic,
         "seed": seed,
         "mean_return": float(returns.mean()),
         "std_return": float(returns.std()),
-        "mean_length": float(np.mean([r["length"] for r in results])),
-        "mean_forward_speed": float(np.mean([r["forward_speed"] for r in results])),
-        "mean_command_change": float(np.mean([r["command_change"] for r in results])),
-        "mean_command_jerk": float(np.mean([r["command_jerk"] for r in results])),
+        "mean_length": mean("length"),
+        "mean_forward_speed": mean("forward_speed"),
+        **{f"mean_{key}": mean(key) for key in EPISODE_KEYS},
         "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
     }
 
 
-def plot_episode(trace: dict[str, np.ndarray], env, path: Path) -> None:
-    """CPG outputs (or raw commands) and joint angles of one episode over time."""
+def output_label(env: gym.Env) -> str:
+    """What the top panels show, with its unit."""
+    try:
+        mode = env.get_wrapper_attr("mode")
+    except AttributeError:
+        return "motor command\n(action units)"
+    return "CPG output (rad)" if mode == "position" else "CPG output\n(x half ctrlrange)"
+
+
+def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path) -> None:
+    """CPG outputs (or raw motor commands) and joint angles of one episode over time: the
+    whole episode on the left, its last :data:`ZOOM_S` seconds on the right."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    model = env.unwrapped.model
-    order = channel_actuators(env)
-    names = [model.joint(int(model.actuator_trnid[i, 0])).name for i in order]
-    dt_physics, dt_env = model.opt.timestep, env.unwrapped.dt
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5), dpi=80, sharex=True)
-    if trace["targets"].size:
-        top.plot(dt_physics * np.arange(len(trace["targets"])), trace["targets"], lw=1)
-        top.set_ylabel("CPG output")
-    else:
-        top.plot(dt_physics * np.arange(len(trace["commands"])), trace["commands"], lw=1)
-        top.set_ylabel("motor command")
-    bottom.plot(dt_env * np.arange(1, len(trace["angles"]) + 1), trace["angles"], lw=1)
-    bottom.set(xlabel="time (s)", ylabel="joint angle (rad)")
-    bottom.legend(names, loc="upper right", ncols=min(len(names), 8), fontsize=7)
-    top.set_title(env.spec.id if env.spec else "episode")
-    fig.tight_layout()
+    robot: Any = env.unwrapped
+    model = robot.model
+    names = [model.joint(int(model.actuator_trnid[i, 0])).name for i in channel_actuators(env)]
+    outputs = trace["targets"] if trace["targets"].size else trace["commands"]
+    t_out = model.opt.timestep * np.arange(1, len(outputs) + 1)
+    t_angle = robot.dt * np.arange(1, len(trace["angles"]) + 1)
+    fig, axes = plt.subplots(
+        2, 2, figsize=(12, 5.5), dpi=80, sharex="col", sharey="row",
+        gridspec_kw={"width_ratios": (3, 1)}, layout="constrained",
+    )  # fmt: skip
+    zoom_start = max(t_angle[-1] - ZOOM_S, 0.0)
+    for col, since in enumerate((0.0, zoom_start)):
+        shown, shown_angle = t_out >= since, t_angle >= since
+        lines = axes[0, col].plot(t_out[shown], outputs[shown], lw=1)
+        axes[1, col].plot(t_angle[shown_angle], trace["angles"][shown_angle], lw=1)
+        axes[1, col].set_xlabel("time (s)")
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+    for row, label in enumerate((output_label(env), "joint angle (rad)")):
+        axes[row, 0].set_ylabel(label)
+        # The zoom shares the row's scale; its label repeats the unit on the right-hand side.
+        axes[row, 1].set_ylabel(label.replace("\n", " "), fontsize=7)
+        axes[row, 1].yaxis.set_label_position("right")
+    title = env.spec.id if env.spec else "episode"
+    axes[0, 0].set_title(f"{title}: whole episode ({t_angle[-1]:.1f} s)")
+    axes[0, 1].set_title(f"last {t_angle[-1] - zoom_start:.1f} s")
+    fig.legend(lines, names, loc="outside right center", title="joint", fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
 
 
+COLUMNS = (  # (JSON key, header, format): what the table prints, per episode and as means
+    ("return", "return", "12.1f"),
+    ("length", "length", "8.0f"),
+    ("forward_speed", "speed", "9.3f"),
+    ("command_change", "|dF|/step", "11.4f"),
+    ("command_jerk", "|d2F|/step", "12.5f"),
+    ("max_command_jump", "max|dF|", "9.3f"),
+    ("smoothness_sm", "Sm", "10.3g"),
+    ("cost_of_transport", "CoT", "9.3f"),
+)
+
+
 def print_table(result: dict[str, Any], source: str) -> None:
+    """The results as a table: one row per episode, then the means (and std of the return)."""
     rows = result["episodes"]
     print(
         f"{source}: {result['env_id']}, {len(rows)} episodes, seed {result['seed']}, "
         f"{'deterministic' if result['deterministic'] else 'stochastic'}"
     )
-    print(
-        f"{'episode':>8}{'return':>12}{'length':>8}{'speed':>9}{'|dcmd|/step':>13}"
-        f"{'|d2cmd|/step':>14}"
-    )
-    for k, r in enumerate(rows):
-        print(
-            f"{k:>8}{r['return']:>12.1f}{r['length']:>8}{r['forward_speed']:>9.3f}"
-            f"{r['command_change']:>13.4f}{r['command_jerk']:>14.5f}"
-        )
-    print(
-        f"{'mean':>8}{result['mean_return']:>12.1f}{result['mean_length']:>8.0f}"
-        f"{result['mean_forward_speed']:>9.3f}{result['mean_command_change']:>13.4f}"
-        f"{result['mean_command_jerk']:>14.5f}"
-    )
+    print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in COLUMNS))
+    for k, row in enumerate(rows):
+        print(f"{k:>8}" + "".join(f"{row[key]:>{fmt}}" for key, _, fmt in COLUMNS))
+    print(f"{'mean':>8}" + "".join(f"{result['mean_' + key]:>{fmt}}" for key, _, fmt in COLUMNS))
     print(f"{'std':>8}{result['std_return']:>12.1f}")
+    print(
+        "F: actuator force per physics step (action units); Sm: CAPS smoothness; "
+        "CoT: cost of transport (inf: did not move forward)"
+    )
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="python -m agents.evaluate", description=__doc__.split("\n")[0]
+        prog="python -m agents.evaluate", description=(__doc__ or "").split("\n")[0]
     )
     parser.add_argument("run_dir", nargs="?", type=Path, help="a run directory of train.py")
     parser.add_argument("--open-loop", metavar="ENV_ID", help="evaluate the open-loop CPG instead")
     parser.add_argument("--params", help="open-loop CPG inputs: a YAML mapping or a YAML file")
-    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--episodes", type=_positive, default=10)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--stochastic", action="store_true", help="sample actions")
     parser.add_argument("--best", action="store_true", help="best_model.zip, not model.zip")
     parser.add_argument("--json", type=Path, help="write the results here")
     parser.add_argument("--video", type=Path, help="MP4 of the first episode (headless)")
+    parser.add_argument(
+        "--video-frames", type=_positive, metavar="N", help="only its first N env steps"
+    )
+    parser.add_argument(
+        "--camera", metavar="NAME", help=f"model camera of the video (default {TRACK_CAMERA!r})"
+    )
     parser.add_argument("--plot", type=Path, help="PNG of outputs and joint angles, episode 1")
     args = parser.parse_args(argv)
     if (args.run_dir is None) == (args.open_loop is None):
         parser.error("give a RUN_DIR, or --open-loop ENV_ID")
     if args.params is not None and args.open_loop is None:
         parser.error("--params goes with --open-loop")
-    if args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.video is None and (args.video_frames is not None or args.camera is not None):
+        parser.error("--video-frames and --camera go with --video")
     return args
 
 
-def _params(text: str | None) -> dict | None:
+def _params(text: str | None) -> dict[str, Any] | None:
     if text is None:
         return None
     path = Path(text)
@@ -196,21 +352,32 @@ def _params(text: str | None) -> dict | None:
     return data
 
 
+def _agent(args: argparse.Namespace) -> tuple[Policy, str]:
+    if args.open_loop is not None:
+        from agents.open_loop import open_loop_agent
+
+        return open_loop_agent(args.open_loop, _params(args.params)), "open loop"
+    if not args.run_dir.is_dir():
+        raise ConfigError(f"run directory not found: {args.run_dir}")
+    load_run_config(args.run_dir)  # a damaged run directory answers before torch loads
+    from agents.build import load_agent
+
+    return load_agent(args.run_dir, best=args.best), str(args.run_dir)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        if args.open_loop is not None:
-            from agents.open_loop import open_loop_agent
-
-            agent, source = open_loop_agent(args.open_loop, _params(args.params)), "open loop"
-        else:
-            from agents.build import load_agent
-
-            if not args.run_dir.is_dir():
-                raise ConfigError(f"run directory not found: {args.run_dir}")
-            agent, source = load_agent(args.run_dir, best=args.best), str(args.run_dir)
+        agent, source = _agent(args)
         result = evaluate(
-            agent, args.episodes, args.seed, not args.stochastic, args.video, args.plot
+            agent,
+            args.episodes,
+            args.seed,
+            not args.stochastic,
+            args.video,
+            args.plot,
+            camera=args.camera,
+            video_frames=args.video_frames,
         )
     except (ConfigError, OSError) as err:
         print(f"agents.evaluate: error: {err}", file=sys.stderr)
