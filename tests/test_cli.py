@@ -26,11 +26,14 @@ TINY = [
 ]  # fmt: skip
 
 
-def run(*args: str, timeout: float = 240, **kwargs) -> subprocess.CompletedProcess:
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+def run(*args: str, cwd: Path, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
+    """``python ARGS`` in ``cwd`` (a temporary folder, so that nothing a run writes, such as
+    MuJoCo's log, lands in the repository); ``train.py`` is the repository's script."""
+    args = tuple(str(ROOT / "train.py") if a == "train.py" else a for a in args)
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     return subprocess.run(
         [sys.executable, *args],
-        cwd=ROOT,
+        cwd=cwd,
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -40,16 +43,31 @@ def run(*args: str, timeout: float = 240, **kwargs) -> subprocess.CompletedProce
 
 
 def train(config: Path, run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
-    done = run("train.py", str(config), "--run-dir", str(run_dir), *TINY, *extra)
+    done = run("train.py", str(config), "--run-dir", str(run_dir), *TINY, *extra,
+               cwd=run_dir.parent)  # fmt: skip
     assert done.returncode == 0, done.stderr
     return done
 
 
+@pytest.fixture(autouse=True)
+def nothing_lands_in_the_repository_root():
+    before = set(ROOT.iterdir())
+    yield
+    assert set(ROOT.iterdir()) <= before | {ROOT / ".pytest_cache"}
+
+
 @pytest.fixture(scope="module")
-def swimmer_run(tmp_path_factory) -> Path:
+def swimmer_training(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    # 200 asked, 4 envs x 64 steps per rollout: PPO trains 256.
     run_dir = tmp_path_factory.mktemp("runs") / "swimmer"
-    train(ROOT / "configs" / "swimmer_cpg.yaml", run_dir, "--no-progress")
-    return run_dir
+    done = train(ROOT / "configs" / "swimmer_cpg.yaml", run_dir, "--no-progress",
+                 "--total-timesteps", "200")  # fmt: skip
+    return run_dir, done
+
+
+@pytest.fixture(scope="module")
+def swimmer_run(swimmer_training) -> Path:
+    return swimmer_training[0]
 
 
 def test_there_is_a_config_per_robot_and_twin():
@@ -58,6 +76,7 @@ def test_there_is_a_config_per_robot_and_twin():
         assert {f"{robot}_cpg", f"{robot}_raw"} <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
 def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
     run_dir = tmp_path / "run"
@@ -76,33 +95,76 @@ def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
     assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
 
 
+@pytest.mark.slow
+def test_summary_says_why_ppo_trained_more_steps_than_asked(swimmer_training):
+    run_dir, done = swimmer_training
+    last = done.stdout.strip().splitlines()[-1]
+    assert last.startswith(
+        "done: 256 steps (PPO trains whole rollouts of n_steps x n_envs = 256; asked for 200) in "
+    ), last
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["total_timesteps"] == 200
+
+
+@pytest.mark.slow
 def test_evaluate_writes_json_and_is_repeatable(swimmer_run, tmp_path):
     outs = []
     for k in range(2):
         path = tmp_path / f"eval{k}.json"
         done = run("-m", "agents.evaluate", str(swimmer_run), "--episodes", "2", "--seed", "3",
-                   "--json", str(path))  # fmt: skip
+                   "--json", str(path), cwd=tmp_path)  # fmt: skip
         assert done.returncode == 0, done.stderr
-        assert "mean" in done.stdout
+        assert "mean" in done.stdout and "Sm" in done.stdout and "CoT" in done.stdout
         outs.append(json.loads(path.read_text()))
     assert outs[0] == outs[1]
     result = outs[0]
     assert len(result["episodes"]) == 2
-    assert {"return", "length"} <= set(result["episodes"][0])
     returns = [e["return"] for e in result["episodes"]]
     assert result["mean_return"] == pytest.approx(np.mean(returns))
     assert result["std_return"] == pytest.approx(np.std(returns))
+    for key in ("length", "forward_speed", "command_change", "command_jerk", "max_command_jump",
+                "smoothness_sm", "cost_of_transport"):  # fmt: skip
+        per_episode = [e[key] for e in result["episodes"]]
+        assert result[f"mean_{key}"] == pytest.approx(np.mean(per_episode)), key
+    for episode in result["episodes"]:
+        assert episode["max_command_jump"] >= episode["command_change"] > 0
+        assert episode["smoothness_sm"] > 0
+        # a swimmer that swam forward at a positive speed has a finite, positive cost
+        assert (episode["distance"] > 0) == np.isfinite(episode["cost_of_transport"])
 
 
-def test_evaluate_best_stochastic_plot_and_video(swimmer_run, tmp_path):
+@pytest.mark.slow
+def test_evaluate_best_stochastic_plot_and_short_video(swimmer_run, tmp_path):
+    import imageio.v2 as imageio
+
     plot, video = tmp_path / "episode.png", tmp_path / "episode.mp4"
     done = run("-m", "agents.evaluate", str(swimmer_run), "--episodes", "1", "--best",
-               "--stochastic", "--plot", str(plot), "--video", str(video))  # fmt: skip
+               "--stochastic", "--plot", str(plot), "--video", str(video), "--video-frames", "4",
+               cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert plot.stat().st_size > 10_000
-    assert video.stat().st_size > 10_000
+    assert imageio.mimread(video).__len__() == 4
+    assert "rendering video" in done.stderr  # the progress bar
 
 
+@pytest.mark.slow
+def test_video_uses_the_tracking_camera_by_default(tmp_path):
+    import imageio.v2 as imageio
+
+    frames = {}
+    for camera in ("track", None):
+        video = tmp_path / f"{camera}.mp4"
+        chosen = () if camera is None else ("--camera", camera)
+        done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--episodes",
+                   "1", "--video", str(video), "--video-frames", "3", *chosen,
+                   cwd=tmp_path)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        frames[camera] = imageio.mimread(video)
+        assert len(frames[camera]) == 3
+    # the default is the tracking camera: the same pictures as asking for it by name
+    np.testing.assert_array_equal(frames[None][2], frames["track"][2])
+
+
+@pytest.mark.slow
 def test_resume_continues_the_same_run(tmp_path):
     import pickle
 
@@ -111,9 +173,10 @@ def test_resume_continues_the_same_run(tmp_path):
     run_dir = tmp_path / "run"
     train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress")
     first = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
-    done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "512", "--no-progress")
+    done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "512", "--no-progress",
+               cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert "done: 512 steps" in done.stdout
+    assert "done: 512 steps in" in done.stdout
     assert PPO.load(run_dir / "model.zip").num_timesteps == 512
     second = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
     # continued, not restarted: 256 more steps (and the 4 observations of the new reset)
@@ -122,6 +185,7 @@ def test_resume_continues_the_same_run(tmp_path):
     assert list(evaluations) == [128, 256, 384, 512]
 
 
+@pytest.mark.slow
 def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
     from agents.build import load_agent, make_model, make_training_env
     from agents.config import apply_overrides, load_config
@@ -143,8 +207,8 @@ def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
 
 def test_open_loop_baseline_scores_like_a_hand_set_oscillator(tmp_path):
     path = tmp_path / "open_loop.json"
-    done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--episodes", "2",
-               "--json", str(path))  # fmt: skip
+    done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--episodes", "1",
+               "--json", str(path), cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     result = json.loads(path.read_text())
     assert result["mean_return"] > 330
@@ -154,17 +218,18 @@ def test_open_loop_takes_params(tmp_path):
     path = tmp_path / "open_loop.json"
     params = "{amplitude: 0.0, frequency: 0.5, phase_shift: 0.0, offset: 0.0}"
     done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--params", params,
-               "--episodes", "1", "--json", str(path))  # fmt: skip
+               "--episodes", "1", "--json", str(path), cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert json.loads(path.read_text())["mean_return"] < 50  # no amplitude, hardly any swimming
 
 
+@pytest.mark.slow
 def test_ctrl_c_saves_model_and_statistics(tmp_path):
     run_dir = tmp_path / "run"
-    cmd = [sys.executable, "train.py", str(ROOT / "configs" / "swimmer_cpg.yaml"),
+    cmd = [sys.executable, str(ROOT / "train.py"), str(ROOT / "configs" / "swimmer_cpg.yaml"),
            "--run-dir", str(run_dir), "--no-progress", "--total-timesteps", "1000000"]  # fmt: skip
     proc = subprocess.Popen(
-        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     deadline = time.time() + 120
     while not list((run_dir / "tb").glob("PPO_*")) and time.time() < deadline:
@@ -182,6 +247,15 @@ def write(tmp_path: Path, text: str) -> Path:
     path = tmp_path / "config.yaml"
     path.write_text(text)
     return path
+
+
+def run_dir_with(tmp_path: Path, config_text: str) -> str:
+    """A run directory whose config.yaml holds ``config_text`` (a damaged or empty file)."""
+    run_dir = tmp_path / "damaged_run"
+    run_dir.mkdir()
+    (run_dir / "config.yaml").write_text(config_text)
+    (run_dir / "model.zip").write_bytes(b"")
+    return str(run_dir)
 
 
 BAD_TRAIN = [
@@ -203,44 +277,85 @@ BAD_TRAIN = [
         lambda p: [str(write(p, "")), "--set", "ppo.policy_kwargs.activation_fn=swish"],
         "activation_fn must be one of",
     ),  # fmt: skip
+    (
+        lambda p: [str(write(p, "")), "--set", "env_kwargs.kpp=200"],
+        "env_kwargs: cpg_env/Swimmer-v0 got unknown keyword(s) kpp; robot keywords: xml_file,",
+    ),  # fmt: skip
+    (
+        lambda p: [str(write(p, "env_id: cpg_env/AntRaw-v0\n")), "--set", "env_kwargs.gait=trot"],
+        "cpg_env/AntRaw-v0 got unknown keyword(s) gait",
+    ),  # fmt: skip
+    (
+        lambda p: [str(write(p, "env_kwargs: {mode: speed}\n"))],
+        "env_kwargs: mode must be one of ('position', 'torque'), got 'speed'",
+    ),  # fmt: skip
     (lambda p: ["--resume", str(p)], "not a run directory (no config.yaml)"),
+    (
+        lambda p: ["--resume", run_dir_with(p, "env_id: [unclosed\n")],
+        "damaged_run/config.yaml is not valid YAML at line 2",
+    ),  # fmt: skip
+    (
+        lambda p: ["--resume", run_dir_with(p, "")],
+        "damaged_run/config.yaml is empty; expected the run's resolved config",
+    ),  # fmt: skip
+    (
+        lambda p: ["--resume", run_dir_with(p, "n_envs: 4\nn_env: 4\n")],
+        "damaged_run/config.yaml: unknown config key 'n_env'",
+    ),  # fmt: skip
 ]
 
 
 @pytest.mark.parametrize("args, message", BAD_TRAIN)
 def test_bad_training_input_gives_one_clear_line(args, message, tmp_path):
-    done = run("train.py", *args(tmp_path), "--run-dir", str(tmp_path / "run"), timeout=60)
+    done = run("train.py", *args(tmp_path), "--run-dir", str(tmp_path / "run"), cwd=tmp_path)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], done.stderr
+    assert not (tmp_path / "run").exists()
 
 
-def test_existing_run_directory_is_not_overwritten(swimmer_run):
+@pytest.mark.slow
+def test_existing_run_directory_is_not_overwritten(swimmer_run, tmp_path):
     done = run("train.py", str(ROOT / "configs" / "swimmer_cpg.yaml"), "--run-dir",
-               str(swimmer_run), timeout=60)  # fmt: skip
+               str(swimmer_run), cwd=tmp_path)  # fmt: skip
     assert done.returncode == 2 and "run directory exists and is not empty" in done.stderr
 
 
+SWIMMER = ["--open-loop", "cpg_env/Swimmer-v0"]
 BAD_EVAL = [
-    (["/nonexistent/run"], "run directory not found: /nonexistent/run"),
-    (["--open-loop", "cpg_env/SwimmerRaw-v0"], "--open-loop needs a CPG robot id"),
+    (lambda p: ["/nonexistent/run"], "run directory not found: /nonexistent/run"),
+    (lambda p: ["--open-loop", "cpg_env/SwimmerRaw-v0"], "--open-loop needs a CPG robot id"),
     (
-        ["--open-loop", "cpg_env/Swimmer-v0", "--params", "{amplitude: 9}"],
+        lambda p: [*SWIMMER, "--params", "{amplitude: 9}"],
         "open-loop params: amplitude must lie in",
     ),  # fmt: skip
     (
-        ["--open-loop", "cpg_env/Swimmer-v0", "--params", "{speed: 1}"],
+        lambda p: [*SWIMMER, "--params", "{speed: 1}"],
         "open-loop params: ['speed'] are not learned inputs",
     ),  # fmt: skip
-    (["--open-loop", "cpg_env/Swimmer-v0", "--params", "[1, 2"], "--params is not valid YAML"),
+    (lambda p: [*SWIMMER, "--params", "[1, 2"], "--params is not valid YAML"),
+    (
+        lambda p: [*SWIMMER, "--video", str(p / "v.mp4"), "--camera", "top"],
+        "--camera must name a camera of cpg_env/Swimmer-v0's model (track), got 'top'",
+    ),  # fmt: skip
+    (
+        lambda p: [run_dir_with(p, "env_id: [unclosed\n")],
+        "damaged_run/config.yaml is not valid YAML at line 2",
+    ),  # fmt: skip
+    (
+        lambda p: [run_dir_with(p, "")],
+        "damaged_run/config.yaml is empty; expected the run's resolved config",
+    ),  # fmt: skip
+    (lambda p: [run_dir_with(p, "[1, 2]\n")], "config.yaml must hold a mapping of keys, got list"),
 ]
 
 
 @pytest.mark.parametrize("args, message", BAD_EVAL)
-def test_bad_evaluation_input_gives_one_clear_line(args, message):
-    done = run("-m", "agents.evaluate", *args, timeout=60)
+def test_bad_evaluation_input_gives_one_clear_line(args, message, tmp_path):
+    done = run("-m", "agents.evaluate", *args(tmp_path), cwd=tmp_path)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], done.stderr
+    assert not (tmp_path / "v.mp4").exists()

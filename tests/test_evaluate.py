@@ -77,3 +77,15 @@ def test_bad_signals_are_refused_with_what_was_expected(call, message):
     with pytest.raises(ValueError) as err:
         call()
     assert message in str(err.value)
+
+
+@pytest.mark.parametrize("env_id", ["cpg_env/Swimmer-v0", "cpg_env/HalfCheetahRaw-v0"])
+def test_videos_use_the_tracking_camera_unless_told_otherwise(env_id):
+    from agents.config import ConfigError
+    from agents.evaluate import render_kwargs
+
+    assert render_kwargs(env_id, {}, None) == {"render_mode": "rgb_array", "camera_name": "track"}
+    # a camera the config chose itself is kept
+    assert render_kwargs(env_id, {"camera_id": -1}, None) == {"render_mode": "rgb_array"}
+    with pytest.raises(ConfigError, match=r"--camera must name a camera of .* \(track\), got 'x'"):
+        render_kwargs(env_id, {}, "x")
