@@ -55,7 +55,8 @@ def channel_actuators(env: gym.Env) -> np.ndarray:
     try:
         return np.asarray(env.get_wrapper_attr("actuators"))
     except AttributeError:
-        return np.arange(env.unwrapped.model.nu)  # type: ignore[attr-defined]
+        robot: Any = env.unwrapped
+        return np.arange(robot.model.nu)
 
 
 class Recorder:
@@ -64,7 +65,8 @@ class Recorder:
     def __init__(self, limit: int) -> None:
         from tqdm import tqdm
 
-        self.limit, self.frames = limit, []  # type: ignore[var-annotated]
+        self.limit = limit
+        self.frames: list[Any] = []  # RGB arrays, as imageio's stubs type them
         self.bar = tqdm(total=limit, desc="rendering video", unit="frame")
 
     def add(self, env: gym.Env) -> None:
@@ -136,7 +138,8 @@ def render_kwargs(env_id: str, env_kwargs: dict[str, Any], camera: str | None) -
     if camera is None and ("camera_name" in env_kwargs or "camera_id" in env_kwargs):
         return {"render_mode": "rgb_array"}  # the config chose its camera itself
     probe = gym.make(env_id, **env_kwargs)
-    model = probe.unwrapped.model  # type: ignore[attr-defined]
+    robot: Any = probe.unwrapped
+    model = robot.model
     names = [model.camera(i).name for i in range(model.ncam)]
     probe.close()
     if camera is None:
