@@ -24,9 +24,9 @@ import numpy as np
 from benchmarks.learning import (
     ARMS,
     ROBOT_KEYS,
+    config_sha,
     read_results,
     variant_config,
-    config_sha,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,9 +124,10 @@ def robot_section(out: Path, robot: str, targets: list[str]) -> tuple[list[str],
         if len(cpg) >= 2 and len(raw) >= 2:
             p, lo, hi = improvement_ci(np.array(list(cpg.values())), np.array(list(raw.values())))
             cells += [f"{p:.2f} [{lo:.2f}, {hi:.2f}]", verdict(lo, hi)]
-            cpg_iqm, raw_iqm = iqm_ci(np.array(list(cpg.values())))[0], iqm_ci(
-                np.array(list(raw.values()))
-            )[0]
+            cpg_iqm, raw_iqm = (
+                iqm_ci(np.array(list(cpg.values())))[0],
+                iqm_ci(np.array(list(raw.values())))[0],
+            )
             summary["iqm"][step] = (cpg_iqm, raw_iqm)
             (summary["wins"] if cpg_iqm >= raw_iqm else summary["losses"]).append(step)
         else:
@@ -204,7 +205,8 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
         )
     ratio = {k: mean["raw"][k] / mean["cpg"][k] for k, *_ in keys[1:] if mean["cpg"][k] > 0}
     lines.append(
-        "| raw / CPG | | " + " | ".join(f"{ratio.get(k, float('nan')):.1f}x" for k, *_ in keys[1:])
+        "| raw / CPG | | "
+        + " | ".join(f"{ratio.get(k, float('nan')):.1f}x" for k, *_ in keys[1:])
         + " |"
     )
     sm_ok = ratio.get("mean_smoothness_sm", 0) >= 5
@@ -215,7 +217,8 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
     summary["targets"] = [
         f"- {ROBOT_KEYS[robot].env_id}, Sm at least 5x lower: **{'met' if sm_ok else 'missed'}** "
         f"({ratio.get('mean_smoothness_sm', float('nan')):.1f}x); lower cost of transport: "
-        f"**{'met' if cot_ok else 'missed'}** ({summary['cot'][0]:.3f} vs {summary['cot'][1]:.3f}); "
+        f"**{'met' if cot_ok else 'missed'}** "
+        f"({summary['cot'][0]:.3f} vs {summary['cot'][1]:.3f}); "
         f"at equal or higher return: **{'met' if ret_ok else 'missed'}** "
         f"({mean['cpg']['mean_return']:.1f} vs {mean['raw']['mean_return']:.1f})."
     ]
@@ -257,7 +260,9 @@ def aggregate_section(out: Path) -> list[str]:
         last = max(curves["raw"])
         norm = iqm_ci(np.array(list(curves["raw"][last].values())))[0]
         per_robot[robot] = (curves, norm, last)
-    steps = sorted(set.intersection(*(set(c["cpg"]) & set(c["raw"]) for c, _, _ in per_robot.values())))
+    steps = sorted(
+        set.intersection(*(set(c["cpg"]) & set(c["raw"]) for c, _, _ in per_robot.values()))
+    )
     lines = [
         "### All robots",
         "",
@@ -312,12 +317,11 @@ def report(out: Path) -> tuple[str, str]:
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for robot, s in rows:
+
         def at(step: int, i: int, s: dict[str, Any] = s) -> str:
             return f"{s['iqm'][step][i]:.0f}" if step in s["iqm"] else "(not run)"
 
-        one_m = (
-            f"{at(1_000_000, 0)} / {at(1_000_000, 1)}" if 1_000_000 in s["iqm"] else "(not run)"
-        )
+        one_m = f"{at(1_000_000, 0)} / {at(1_000_000, 1)}" if 1_000_000 in s["iqm"] else "(not run)"
         sm = f"{s['sm_ratio']:.1f}x" if s.get("sm_ratio") else "(not measured)"
         summary_lines.append(
             f"| {ROBOT_KEYS[robot].name} | {at(50_000, 0)} | {at(50_000, 1)} | {at(200_000, 0)} | "

@@ -7,11 +7,11 @@ It imports neither Stable-Baselines3 nor torch.
 
 from gymnasium.envs.registration import register, registry
 
-from cpg_env.cpg import CPG
+from cpg_env.cpg import CPG, BatchCPG
 from cpg_env.robots import ROBOTS
 from cpg_env.wrappers import CPGAction
 
-__all__ = ["CPG", "ENV_IDS", "RAW_ENV_IDS", "RAW_TWIN", "ROBOTS", "CPGAction"]
+__all__ = ["CPG", "BatchCPG", "ENV_IDS", "RAW_ENV_IDS", "RAW_TWIN", "ROBOTS", "CPGAction"]
 
 RAW_TWIN = {robot.env_id: robot.raw_env_id for robot in ROBOTS.values()}
 ENV_IDS = tuple(RAW_TWIN)

@@ -254,7 +254,10 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         """
         slices = self.cpg.input_slices
         width = slices["offset"].stop
-        u0, rows, blocks, bounds = np.zeros(width), [], [], {}
+        u0 = np.zeros(width)
+        rows: list[np.ndarray] = []
+        blocks: list[ActionBlock] = []
+        bounds: dict[str, np.ndarray] = {}
         for name, cpg_key, scale in _INPUTS:
             spec, size = specs[name], sizes[name]
             idx = np.arange(slices[cpg_key].start, slices[cpg_key].stop)

@@ -150,6 +150,7 @@ def test_frequency_sets_zero_crossings():
         assert abs(crossings - expected) <= 1
 
 
+@pytest.mark.slow
 def test_matches_fine_reference_through_switches_of_all_inputs():
     n, rng = 5, np.random.default_rng(1)
     mu, a, b = rng.uniform(0.2, 1.0, n), rng.uniform(0.05, 0.3, n), rng.uniform(0.05, 0.3, n)

@@ -262,6 +262,7 @@ def test_pickle_round_trip():
         np.testing.assert_array_equal(x, y)
 
 
+@pytest.mark.slow
 def test_subproc_vec_env_with_two_workers():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
@@ -313,7 +314,8 @@ BAD_WRAPPER = [
     (dict(frequency={"low": 0.1, "high": np.nan}), "must be finite"),
     (
         dict(amplitude={"lo": 0.0, "hi": 1.0}),
-        r"amplitude must be a value or a range \{'low': ..., 'high': ...\}, got keys \['hi', 'lo'\]",
+        r"amplitude must be a value or a range \{'low': ..., 'high': ...\}, "
+        r"got keys \['hi', 'lo'\]",
     ),
 ]
 

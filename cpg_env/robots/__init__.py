@@ -89,7 +89,7 @@ class Robot:
         for cls in self.env_class.__mro__:
             if "__init__" not in vars(cls):
                 continue
-            for p in inspect.signature(cls.__init__).parameters.values():
+            for p in inspect.signature(vars(cls)["__init__"]).parameters.values():
                 if p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL) or p.name in _FIXED_MUJOCO_ARGS:
                     continue
                 if p.name not in names and p.name not in refused:

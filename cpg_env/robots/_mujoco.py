@@ -140,7 +140,7 @@ class ActuatorForceInfoMixin:
     frame_skip: int
     data: mujoco.MjData
 
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
         info["actuator_force"] = np.repeat(self.data.actuator_force[None], self.frame_skip, 0)
         return obs, reward, terminated, truncated, info

@@ -9,6 +9,8 @@ hips sit (the Ant walks along +x): 1 front left (+x, +y), 2 back left, 3 back ri
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from gymnasium.envs.mujoco import ant_v5
 
@@ -79,8 +81,9 @@ ANT_CPG = {
 }
 
 
-def ant_cpg(gait: str | None = "trot", **overrides) -> dict:
+def ant_cpg(gait: str | None = "trot", **overrides: Any) -> dict[str, Any]:
     """CPGAction kwargs for the Ant: phase shifts fixed to a gait preset, or learned if None."""
+    phase_shift: Any
     if gait is None:
         phase_shift = {"low": -np.pi, "high": np.pi}
     elif gait in GAITS:
