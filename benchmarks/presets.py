@@ -2,7 +2,7 @@
 were chosen.
 
     python benchmarks/presets.py ROBOT [--samples 150] [--seed 0] [--set KEY=VALUE ...]
-        [--gains LOW HIGH] [--top 3] [--json PATH]
+        [--gains LOW HIGH] [--grid NAME=LOW:HIGH:COUNT ...] [--top 3] [--json PATH]
 
 Every sample is one constant action drawn uniformly from the robot's action space, i.e. CPG
 inputs drawn uniformly from their learned ranges (amplitudes, frequency, phase shifts,
@@ -10,8 +10,12 @@ offsets). With ``--gains LOW HIGH`` (position mode) each sample also draws its P
 log-uniformly from [LOW, HIGH]: ``kp`` is that factor times the robot's default ``kp`` (or its
 joint stiffness where the robot has one), ``kd = kp / 10``. Each sample is scored on one episode
 (seed 0); the best ``--top`` are scored again on 10 episodes with the evaluation seeds of
-``benchmarks/learning.py`` (10000 to 10009). ``--set`` passes keywords to ``gymnasium.make``
-(values parsed as YAML), e.g. ``--set mode=torque`` or ``--set gait=pace``.
+``benchmarks/learning.py`` (10000 to 10009) and listed best first. ``--set`` passes keywords
+to ``gymnasium.make`` (values parsed as YAML), e.g. ``--set mode=torque`` or ``--set gait=pace``.
+
+With ``--grid`` the samples are a grid instead: every combination of the listed inputs (one
+value shared by all elements of an input, COUNT values from LOW to HIGH), the other learned
+inputs at mid-range.
 
 Prints the median and best one-episode returns and the best settings in physical units (rad,
 Hz), ready for ``agents.evaluate --open-loop ENV_ID --params ...``.
@@ -72,6 +76,21 @@ def gains(factor: float, base: np.ndarray) -> dict[str, np.ndarray]:
     return {"kp": factor * base, "kd": factor * base / 10}
 
 
+def grid_actions(env: gym.Env, grid: list[str]) -> list[np.ndarray]:
+    import itertools
+
+    axes = {}
+    for item in grid:
+        name, _, spec = item.partition("=")
+        low, high, count = spec.split(":")
+        axes[name] = np.linspace(float(low), float(high), int(count))
+    action_for = env.get_wrapper_attr("action_for")
+    return [
+        action_for(**dict(zip(axes, values, strict=True)))
+        for values in itertools.product(*axes.values())
+    ]
+
+
 def search(args: argparse.Namespace) -> dict[str, Any]:
     robot = ROBOT_KEYS[args.robot]
     make_kwargs = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
@@ -79,13 +98,17 @@ def search(args: argparse.Namespace) -> dict[str, Any]:
     base = base_gain(robot, make_kwargs) if args.gains else None
     samples = []
     env = gym.make(robot.env_id, **make_kwargs, **({} if base is None else gains(1.0, base)))
-    for _ in range(args.samples):
+    grid = grid_actions(env, args.grid) if args.grid else None
+    for k in range(len(grid) if grid else args.samples):
         kwargs = dict(make_kwargs)
         if base is not None:
             factor = float(np.exp(rng.uniform(np.log(args.gains[0]), np.log(args.gains[1]))))
             kwargs.update(gains(factor, base))
             env = gym.make(robot.env_id, **kwargs)
-        action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
+        if grid:
+            action = grid[k]
+        else:
+            action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
         sample = {"return": episode_return(env, action, seed=0), "action": action}
         if base is not None:
             sample["gain_factor"] = factor
@@ -105,10 +128,12 @@ def search(args: argparse.Namespace) -> dict[str, Any]:
             "settings": settings_of(env, sample["action"]),
             **({"gain_factor": round(sample["gain_factor"], 3)} if "gain_factor" in sample else {}),
         })  # fmt: skip
+    best.sort(key=lambda b: -b["mean_return_10"])  # the preset: best over 10 episodes
     return {
         "robot": robot.env_id,
         "make_kwargs": make_kwargs,
-        "samples": args.samples,
+        "samples": len(returns),
+        "grid": args.grid,
         "seed": args.seed,
         "gains": args.gains,
         "median_return": float(np.median(returns)),
@@ -124,13 +149,14 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--gains", nargs=2, type=float, metavar=("LOW", "HIGH"))
+    parser.add_argument("--grid", action="append", default=[], metavar="NAME=LOW:HIGH:COUNT")
     parser.add_argument("--top", type=int, default=3)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     result = search(args)
     print(
-        f"{result['robot']} {result['make_kwargs']}: {args.samples} samples, median one-episode "
-        f"return {result['median_return']:.1f}, best {result['best_return']:.1f}"
+        f"{result['robot']} {result['make_kwargs']}: {result['samples']} samples, median "
+        f"one-episode return {result['median_return']:.1f}, best {result['best_return']:.1f}"
     )
     for b in result["best"]:
         print(f"  10 episodes {b['mean_return_10']:.1f}: {json.dumps(b['settings'])}"

@@ -300,6 +300,35 @@ def aggregate_section(out: Path) -> list[str]:
     return lines + [""]
 
 
+def tuning_section(out: Path) -> list[str]:
+    """How many trials each arm got, and the best, from results/tuning.jsonl."""
+    trials = read_results(out / "tuning.jsonl")
+    if not trials:
+        return []
+    lines = [
+        "### Tuning trials",
+        "",
+        "Every trial, both arms, is one line of "
+        "[benchmarks/results/tuning.jsonl](../benchmarks/results/tuning.jsonl) (robot, arm, "
+        "variant, changed keys, budget, seed, return, how it was evaluated).",
+        "",
+        "| robot | arm | trials | best trial | its return | budget |",
+        "| --- | --- | ---: | --- | ---: | ---: |",
+    ]
+    for robot in ROBOT_KEYS:
+        for arm in ARMS:
+            rows = [r for r in trials if r["robot"] == robot and r["arm"] == arm]
+            if not rows:
+                lines.append(f"| {robot} | {arm} | 0 | | | |")
+                continue
+            best = max(rows, key=lambda r: r["mean_return"])
+            lines.append(
+                f"| {robot} | {arm} | {len(rows)} | {best['variant']} | "
+                f"{best['mean_return']:.1f} | {best['budget']:,} |"
+            )
+    return lines + [""]
+
+
 def report(out: Path) -> tuple[str, str]:
     """Markdown for docs/benchmarks.md and for the README's summary table."""
     lines: list[str] = []
@@ -310,6 +339,7 @@ def report(out: Path) -> tuple[str, str]:
         lines += section
         rows.append((robot, summary))
     lines += aggregate_section(out)
+    lines += tuning_section(out)
     lines += ["### Targets", "", *targets, ""]
     summary_lines = [
         "| robot | CPG IQM at 50k | raw IQM at 50k | CPG IQM at 200k | raw IQM at 200k | "

@@ -350,9 +350,10 @@ def test_action_for_maps_values_into_the_action():
     [("cpg_env/Swimmer-v0", "amplitud"), ("cpg_env/Ant-v0", "kpp"), ("cpg_env/AntRaw-v0", "kp")],
 )
 def test_unknown_keyword_names_it_and_lists_the_valid_ones(env_id, keyword):
-    with pytest.raises(TypeError) as err:
+    with pytest.raises(cpg_env.robots.UnknownKeywordError) as err:
         gym.make(env_id, **{keyword: 1.0})
     message = str(err.value)
+    assert "was raised from the environment creator" not in message  # Gymnasium's rewrite
     assert f"unknown keyword(s) {keyword};" in message and "\n" not in message
     assert "ctrl_cost_weight" in message and "render_mode" in message  # robot keywords
     assert "robot," not in message  # the registry's internal keyword is not offered

@@ -33,10 +33,18 @@ from cpg_env.robots.swimmer import (
 )
 from cpg_env.wrappers import CPG_KWARGS, CPGAction
 
-__all__ = ["ROBOTS", "Robot", "make_cpg", "make_raw", "robot_for"]
+__all__ = ["ROBOTS", "Robot", "UnknownKeywordError", "make_cpg", "make_raw", "robot_for"]
 
 # MujocoEnv arguments that each robot sets itself and a user cannot pass.
-_FIXED_MUJOCO_ARGS = ("self", "model_path", "frame_skip", "observation_space")
+_FIXED_MUJOCO_ARGS = ("model_path", "frame_skip", "observation_space")
+
+
+class UnknownKeywordError(ValueError):
+    """A keyword that neither the robot nor the CPG layer takes.
+
+    A ValueError rather than Python's TypeError: ``gymnasium.make`` rewrites TypeErrors of an
+    env's constructor into a longer message that shows the registry's internal keywords.
+    """
 
 
 def _merge(defaults: dict[str, Any]) -> Callable[..., dict[str, Any]]:
@@ -90,7 +98,9 @@ class Robot:
             if "__init__" not in vars(cls):
                 continue
             for p in inspect.signature(vars(cls)["__init__"]).parameters.values():
-                if p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL) or p.name in _FIXED_MUJOCO_ARGS:
+                if p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL) or p.name == "self":
+                    continue
+                if cls is MujocoEnv and p.name in _FIXED_MUJOCO_ARGS:
                     continue
                 if p.name not in names and p.name not in refused:
                     names.append(p.name)
@@ -157,7 +167,7 @@ def _check_keywords(spec: Robot, given: dict[str, Any], valid: tuple[str, ...], 
         kind = f"cpg_env/{spec.name}-v0" if cpg else f"cpg_env/{spec.name}Raw-v0"
         robot_words = ", ".join(spec.robot_keywords())
         cpg_words = f"; CPG keywords: {', '.join(spec.cpg_keywords())}" if cpg else ""
-        raise TypeError(
+        raise UnknownKeywordError(
             f"{kind} got unknown keyword(s) {', '.join(unknown)}; robot keywords: "
             f"{robot_words}{cpg_words}"
         )

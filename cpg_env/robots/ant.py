@@ -73,9 +73,9 @@ ANT_CPG = {
         "low": np.array([-0.5, 0.5, -0.5, -1.2, -0.5, -1.2, -0.5, 0.5]),
         "high": np.array([0.5, 1.2, 0.5, -0.5, 0.5, -0.5, 0.5, 1.2]),
     },
-    # Position mode: over 120 random fixed settings each, the median open-loop return was 953
-    # (the Ant stays up) in position mode and 7 (it falls over) in torque mode; soft gains
-    # (kp 20 to 100) did best.
+    # Position mode: over 120 random fixed settings each (`python benchmarks/presets.py ant
+    # --samples 120 [--set mode=torque]`), the median one-episode return was 970 in position
+    # mode (the Ant stays up) and -648 in torque mode (it falls over).
     "kp": 60.0,  # N m / rad
     "kd": 5.0,  # N m s / rad
 }
@@ -93,11 +93,12 @@ def ant_cpg(gait: str | None = "trot", **overrides: Any) -> dict[str, Any]:
     return {**ANT_CPG, "phase_shift": phase_shift, **overrides}
 
 
-# The best of 120 random fixed settings with the default gains, in a pace (open-loop return
-# about 1300, of which 1000 is the reward for staying up).
+# The best of 400 random fixed settings with the default gains, in a pace (`python
+# benchmarks/presets.py ant --samples 400 --set gait=pace`, seed 0): 1268 over the evaluation
+# episodes, of which up to 1000 is the reward for staying up.
 ANT_OPEN_LOOP = {
     "make_kwargs": {"gait": "pace"},
-    "amplitude": [0.34, 0.58, 0.49, 0.46, 0.21, 0.22, 0.3, 0.21],
-    "frequency": 0.6,
-    "offset": [-0.19, 0.72, -0.07, -0.92, 0.26, -0.81, 0.22, 0.68],
+    "amplitude": [0.361, 0.445, 0.283, 0.381, 0.539, 0.354, 0.419, 0.116],
+    "frequency": 0.696,
+    "offset": [0.453, 0.628, -0.187, -0.915, 0.317, -0.992, -0.343, 0.799],
 }

@@ -35,8 +35,9 @@ class HalfCheetahRawEnv(ActuatorForceInfoMixin, HalfCheetahEnv):
 
 
 # Chain coupling back thigh -> ... -> front foot, one learned phase shift per neighbour pair.
-# Torque mode: over 150 random fixed CPG settings each, the best open-loop return was 1458 in
-# torque mode and 826 in position mode (PD gains 0.5x to 8x the joint stiffness).
+# Torque mode, chosen by open-loop search (`python benchmarks/presets.py halfcheetah`, 150 random
+# fixed settings each): the best setting scored 1423 over 10 episodes in torque mode and 875 in
+# position mode (`--set mode=position --gains 0.5 8`: PD gains 0.5x to 8x the joint stiffness).
 HALF_CHEETAH_CPG = {
     "mode": "torque",
     "channels": CHANNELS,
@@ -46,10 +47,10 @@ HALF_CHEETAH_CPG = {
     "offset": {"low": -0.5, "high": 0.5},  # fraction of the half ctrlrange
 }
 
-# The best of 150 random fixed settings (open-loop return about 1458).
+# The best of that torque-mode search (seed 0; 1423 over the evaluation episodes 10000-10009).
 HALF_CHEETAH_OPEN_LOOP = {
-    "amplitude": 0.44,
-    "frequency": 1.94,
-    "phase_shift": [-2.24, -3.06, -0.42, 1.65, 0.72],
-    "offset": [-0.11, 0.13, -0.01, 0.3, 0.17, 0.2],
+    "amplitude": [0.983, 0.837, 0.778, 0.888, 0.631, 0.356],
+    "frequency": 1.821,
+    "phase_shift": [-1.718, 1.744, -2.073, 0.485, 0.226],
+    "offset": [0.172, 0.26, -0.39, 0.125, -0.086, 0.114],
 }

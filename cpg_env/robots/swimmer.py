@@ -163,7 +163,10 @@ SWIMMER_CPG = {
 }
 SWIMMER5_CPG = {**SWIMMER_CPG, "amplitude": {"low": 0.0, "high": 1.3}, "kd": 20.0}
 
-# Hand-set travelling waves for the open-loop baseline (values in the units above), found by a
-# grid search over amplitude, frequency and lag: about 354 on Swimmer and 474 on Swimmer5.
-SWIMMER_OPEN_LOOP = {"amplitude": 1.2, "frequency": 0.64, "phase_shift": 0.6, "offset": 0.0}
-SWIMMER5_OPEN_LOOP = {"amplitude": 1.0, "frequency": 0.6, "phase_shift": 1.2, "offset": 0.0}
+# Travelling waves for the open-loop baseline (values in the units above), the best of a grid
+# over amplitude, frequency and lag (`python benchmarks/presets.py swimmer --set offset=0.0
+# --grid amplitude=0.8:1.5:8 --grid frequency=0.4:1.0:7 --grid phase_shift=0.2:1.6:8 --top 10`;
+# swimmer5 with amplitude 0.6:1.3:8, phase_shift 0.6:1.6:6): 348 on Swimmer and 472 on Swimmer5
+# over the evaluation episodes.
+SWIMMER_OPEN_LOOP = {"amplitude": 1.2, "frequency": 0.7, "phase_shift": 0.6, "offset": 0.0}
+SWIMMER5_OPEN_LOOP = {"amplitude": 1.0, "frequency": 0.7, "phase_shift": 1.4, "offset": 0.0}

@@ -1,0 +1,30 @@
+# Tuning trials and ablations of the learning benchmark (benchmarks/learning.py).
+#
+# A variant is one of the shipped configs, configs/<robot>_<arm>.yaml with arm cpg or raw,
+# with train.py-style overrides (`set`). Results of variant V go to
+# benchmarks/results/<robot>_<V>_s<seed>.jsonl, or under results/tuning/ for --tune trials.
+# The tuning protocol (docs/benchmarks.md): every arm of a robot gets the same number of
+# trials at the same budget (200k steps, seed 100, fresh 10-episode evaluation); the best
+# trial becomes the arm's config.
+
+swimmer:
+  raw_base: {arm: raw}
+  raw_logstd_m05: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-0.5]}
+  raw_gamma0995: {arm: raw, set: [ppo.gamma=0.995, ppo.gae_lambda=0.95]}
+  raw_epochs20: {arm: raw, set: [ppo.n_epochs=20]}
+  raw_lr1e3: {arm: raw, set: [ppo.learning_rate=1.0e-3]}
+  raw_8x512: {arm: raw, set: [n_envs=8, ppo.n_steps=512]}
+  raw_logstd_m05_epochs20: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-0.5, ppo.n_epochs=20]}
+
+halfcheetah:
+  raw_base: {arm: raw}
+  raw_lr1e4_logstd_m1: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-1]}
+  raw_lr3e4_2048: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=2048, ppo.n_epochs=10, ppo.gamma=0.99, ppo.gae_lambda=0.95]}
+
+ant:
+  raw_base: {arm: raw}
+  raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
+  raw_logstd_m1_lr1e4: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
+  cpg_base: {arm: cpg}
+  cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
+  cpg_logstd_m1_lr1e4: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
