@@ -71,9 +71,14 @@ def swimmer_run(swimmer_training) -> Path:
 
 
 def test_there_is_a_config_per_robot_and_twin():
+    from cpg_env.robots import ROBOTS
+
     names = {c.stem for c in CONFIGS}
-    for robot in ("swimmer", "swimmer5", "halfcheetah", "ant"):
-        assert {f"{robot}_cpg", f"{robot}_raw"} <= names
+    for robot in ROBOTS.values():
+        assert {f"{robot.key}_cpg", f"{robot.key}_raw"} <= names
+        for arm, env_id in (("cpg", robot.env_id), ("raw", robot.raw_env_id)):
+            config = yaml.safe_load((ROOT / "configs" / f"{robot.key}_{arm}.yaml").read_text())
+            assert config["env_id"] == env_id
 
 
 @pytest.mark.slow

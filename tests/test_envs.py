@@ -357,7 +357,7 @@ def test_unknown_keyword_names_it_and_lists_the_valid_ones(env_id, keyword):
     assert f"unknown keyword(s) {keyword};" in message and "\n" not in message
     assert "ctrl_cost_weight" in message and "render_mode" in message  # robot keywords
     assert "robot," not in message  # the registry's internal keyword is not offered
-    if "Raw" in env_id:
+    if env_id in RAW_ENV_IDS:
         assert "CPG keywords" not in message
     else:
         assert "CPG keywords: channels, mode, amplitude" in message
