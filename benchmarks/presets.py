@@ -57,7 +57,7 @@ def settings_of(env: gym.Env, action: np.ndarray) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, start, size, low, high in env.get_wrapper_attr("action_layout"):
         value = (high + low) / 2 + action[start : start + size] * (high - low) / 2
-        out[name] = round(float(value[0]), 3) if size == 1 else np.round(value, 3).tolist()
+        out[name] = round(float(value[0]), 6) if size == 1 else np.round(value, 6).tolist()
     return out
 
 

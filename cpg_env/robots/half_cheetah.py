@@ -47,10 +47,11 @@ HALF_CHEETAH_CPG = {
     "offset": {"low": -0.5, "high": 0.5},  # fraction of the half ctrlrange
 }
 
-# The best of that torque-mode search (seed 0; 1423 over the evaluation episodes 10000-10009).
+# The best of that torque-mode search (seed 0), to 6 decimals: HalfCheetah's open-loop gait is
+# sensitive, rounded to 3 decimals the same setting scores about 1260 instead of 1420.
 HALF_CHEETAH_OPEN_LOOP = {
-    "amplitude": [0.983, 0.837, 0.778, 0.888, 0.631, 0.356],
-    "frequency": 1.821,
-    "phase_shift": [-1.718, 1.744, -2.073, 0.485, 0.226],
-    "offset": [0.172, 0.26, -0.39, 0.125, -0.086, 0.114],
+    "amplitude": [0.983335, 0.837047, 0.778248, 0.88849, 0.631492, 0.356365],
+    "frequency": 1.820706,
+    "phase_shift": [-1.718449, 1.743861, -2.072958, 0.485049, 0.22556],
+    "offset": [0.171903, 0.260487, -0.390172, 0.124941, -0.086044, 0.114201],
 }
