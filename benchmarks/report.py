@@ -14,6 +14,7 @@ arm's IQM at its last checkpoint.
 
 from __future__ import annotations
 
+import functools
 import json
 import warnings
 from pathlib import Path
@@ -32,7 +33,7 @@ from benchmarks.learning import (
 ROOT = Path(__file__).resolve().parents[1]
 MARK_START, MARK_END = "<!-- learning:start -->", "<!-- learning:end -->"
 SUMMARY_START, SUMMARY_END = "<!-- summary:start -->", "<!-- summary:end -->"
-REPS = 20_000
+REPS = 2_000  # arch's bootstrap runs in Python: 2000 resamples take about a second
 # Published raw PPO returns at 1M steps the raw arms must reach (mean over seeds): RL
 # Baselines3 Zoo's PPO on Swimmer-v3, HalfCheetah-v3 and Ant-v3 (rounded down, as the evidence
 # standard of docs/benchmarks.md states). Swimmer5 has none; the Swimmer's number applies.
@@ -43,30 +44,39 @@ def _rng() -> np.random.RandomState:
     return np.random.RandomState(0)  # the report is reproducible: same files, same numbers
 
 
-def iqm_ci(scores: np.ndarray) -> tuple[float, float, float]:
-    """IQM of one score per run and its 95 % stratified bootstrap interval."""
+def _estimates(scores: dict[str, Any], func: Any, reps: int) -> tuple[dict, dict]:
+    """rliable's point estimates and 95 % stratified bootstrap intervals, reproducibly."""
     from rliable import library as rly
+
+    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
+        warnings.simplefilter("ignore", FutureWarning)
+        return rly.get_interval_estimates(scores, func, reps=reps, random_state=_rng())
+
+
+def _iqm(s: np.ndarray) -> np.ndarray:
     from rliable import metrics
 
-    point, interval = rly.get_interval_estimates(
-        {"x": np.asarray(scores, dtype=float).reshape(-1, 1)},
-        lambda s: np.array([metrics.aggregate_iqm(s)]),
-        reps=REPS,
-        random_state=_rng(),
-    )
+    return np.array([metrics.aggregate_iqm(s)])
+
+
+def iqm_ci(scores: np.ndarray, reps: int = REPS) -> tuple[float, float, float]:
+    """IQM of one score per run and its 95 % stratified bootstrap interval."""
+    return _iqm_ci(tuple(float(s) for s in np.ravel(scores)), reps)
+
+
+@functools.cache
+def _iqm_ci(scores: tuple[float, ...], reps: int) -> tuple[float, float, float]:
+    point, interval = _estimates({"x": np.array(scores).reshape(-1, 1)}, _iqm, reps)
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
-def improvement_ci(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+def improvement_ci(x: np.ndarray, y: np.ndarray, reps: int = REPS) -> tuple[float, float, float]:
     """P(X > Y) over runs (ties count half) and its 95 % stratified bootstrap interval."""
-    from rliable import library as rly
     from rliable import metrics
 
     x = np.asarray(x, dtype=float).reshape(len(x), -1)
     y = np.asarray(y, dtype=float).reshape(len(y), -1)
-    point, interval = rly.get_interval_estimates(
-        {"p": (x, y)}, metrics.probability_of_improvement, reps=REPS, random_state=_rng()
-    )
+    point, interval = _estimates({"p": (x, y)}, metrics.probability_of_improvement, reps)
     lo, hi = np.ravel(interval["p"])
     return float(point["p"]), float(lo), float(hi)
 
@@ -273,9 +283,6 @@ def aggregate_section(out: Path) -> list[str]:
         "| steps | CPG IQM [95% CI] | raw IQM [95% CI] | P(CPG > raw) [95% CI] | verdict |",
         "| ---: | ---: | ---: | ---: | --- |",
     ]
-    from rliable import library as rly
-    from rliable import metrics
-
     for step in steps:
         seeds = sorted(set.intersection(*(
             set(c["cpg"][step]) & set(c["raw"][step]) for c, _, _ in per_robot.values()
@@ -286,9 +293,7 @@ def aggregate_section(out: Path) -> list[str]:
             arm: np.array([[c[arm][step][s] / n for c, n, _ in per_robot.values()] for s in seeds])
             for arm in ARMS
         }
-        point, interval = rly.get_interval_estimates(
-            arrays, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=REPS, random_state=_rng()
-        )
+        point, interval = _estimates(arrays, _iqm, REPS)
         p, lo, hi = improvement_ci(arrays["cpg"], arrays["raw"])
         cells = [
             f"{point[a][0]:.2f} [{interval[a][0, 0]:.2f}, {interval[a][1, 0]:.2f}]" for a in ARMS
@@ -298,6 +303,36 @@ def aggregate_section(out: Path) -> list[str]:
             f"{verdict(lo, hi)} (n={len(seeds)}) |"
         )
     return lines + [""]
+
+
+def ablation_section(out: Path) -> list[str]:
+    """Variants of benchmarks/variants.yaml run on the benchmark seeds, beside both arms."""
+    from benchmarks.learning import read_variants
+
+    lines: list[str] = []
+    for robot, variants in read_variants().items():
+        rows = []
+        for variant in variants:
+            scores = load_scores(out, robot, variant) if variant not in ARMS else {}
+            for step, by_seed in sorted(scores.items()):
+                rows.append(f"| {variant} | {step:,} | {_cell(by_seed)} |")
+        if not rows:
+            continue
+        base = load_scores(out, robot, "cpg")
+        for step, by_seed in sorted(base.items()):
+            if any(f"| {step:,} |" in r for r in rows):
+                rows.append(f"| cpg (the config) | {step:,} | {_cell(by_seed)} |")
+        lines += [
+            f"### Ablations: {ROBOT_KEYS[robot].env_id}",
+            "",
+            "Each variant changes the CPG config as `benchmarks/variants.yaml` says.",
+            "",
+            "| variant | steps | IQM [95% CI] |",
+            "| --- | ---: | ---: |",
+            *rows,
+            "",
+        ]
+    return lines
 
 
 def tuning_section(out: Path) -> list[str]:
@@ -339,6 +374,7 @@ def report(out: Path) -> tuple[str, str]:
         lines += section
         rows.append((robot, summary))
     lines += aggregate_section(out)
+    lines += ablation_section(out)
     lines += tuning_section(out)
     lines += ["### Targets", "", *targets, ""]
     summary_lines = [
@@ -373,9 +409,7 @@ def _replace_block(path: Path, start: str, end: str, body: str) -> None:
 
 
 def write_report(out: Path) -> None:
-    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
-        warnings.simplefilter("ignore", FutureWarning)
-        body, summary = report(out)
+    body, summary = report(out)
     _replace_block(ROOT / "docs" / "benchmarks.md", MARK_START, MARK_END, body)
     _replace_block(ROOT / "README.md", SUMMARY_START, SUMMARY_END, summary)
     print("wrote docs/benchmarks.md, docs/learning_*.png and README.md's summary table")

@@ -17,6 +17,21 @@ swimmer:
   raw_logstd_m05_epochs20: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-0.5, ppo.n_epochs=20]}
 
 halfcheetah:
+  # Ablations of the CPG arm (run on the benchmark seeds, results under their own names):
+  # which part of the CPG layer costs HalfCheetah its return.
+  cpg_per_channel_freq: {arm: cpg, set: [env_kwargs.per_channel_frequency=true]}
+  cpg_uncoupled: {arm: cpg, set: ["env_kwargs.coupling=[]", env_kwargs.per_channel_frequency=true]}
+  cpg_default_rates: {arm: cpg, set: [env_kwargs.mu=2.0, env_kwargs.a=10.0]}
+  cpg_fast_rates: {arm: cpg, set: [env_kwargs.mu=10.0, env_kwargs.a=40.0]}
+  cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
+  # Position mode with the best PD gains of the open-loop search (1.6x the joint stiffness).
+  cpg_position:
+    arm: cpg
+    set:
+      - env_kwargs.mode=position
+      - "env_kwargs.kp=[388, 291, 194, 291, 194, 97]"
+      - "env_kwargs.kd=[38.8, 29.1, 19.4, 29.1, 19.4, 9.7]"
+  # Tuning trials of the raw arm.
   raw_base: {arm: raw}
   raw_lr1e4_logstd_m1: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-1]}
   raw_lr3e4_2048: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=2048, ppo.n_epochs=10, ppo.gamma=0.99, ppo.gae_lambda=0.95]}
