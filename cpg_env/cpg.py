@@ -400,12 +400,16 @@ class _Network:
             # W @ [z | u] gives the states after 1, ..., steps updates stacked.
             W = np.vstack([np.hstack(self._transition(self.dt * (k + 1))) for k in range(steps)])
             self._rollouts[steps] = W
-        Z = (W @ self._zu).reshape(steps, 5 * self.n, self._rows)
+        Z = self._product(W).reshape(steps, 5 * self.n, self._rows)
         self._z[...] = Z[-1]
         self._updates += steps
         if self._updates >= self._next_wrap:
             self._wrap()
         return Z
+
+    def _product(self, W: FloatArray) -> FloatArray:
+        """``W @ [z | u]``, the states after the updates of a rollout map ``W``."""
+        return W @ self._zu
 
     def _physical(self) -> FloatArray:
         """The state ``[phi | r | delta | r' | delta']``, (5n, rows), from the stored one."""
@@ -574,13 +578,18 @@ class BatchCPG(_Network):
     same for every row) or ``(batch_size, n)``; ``mu``, ``a`` and ``b`` a scalar, ``(n,)`` or
     ``(n, 1)``. :meth:`set_inputs` takes ``(batch_size, 3n + m)`` or one ``(3n + m,)`` row for
     all, :meth:`rollout` returns ``(steps, batch_size, n)`` and ``state`` is
-    ``(batch_size, 5n)``. Every row equals a single CPG stepped alone, to rounding.
+    ``(batch_size, 5n)``. Every row equals a single CPG stepped alone, to rounding; with
+    ``exact=True``, bit for bit. Each row wraps its phases on its own schedule, counted from its
+    last reset as a single CPG counts, and :meth:`reset` can reset some rows only.
 
     The same exact map as the single CPG, applied block by block: the dense product spends most
     of its work on zeros, so a batch update is the ``(n, n)`` phase product plus two elementwise
     passes over the amplitude and offset pairs. The sines and one fused multiply-add come from
     torch when it is installed (``backend == "torch"``), from NumPy otherwise
-    (``backend == "numpy"``, several times slower for large batches).
+    (``backend == "numpy"``, several times slower for large batches). ``exact=True`` computes
+    every row as :class:`CPG` does instead, one matrix-vector product per row and NumPy's sines:
+    a vector env needs that to reproduce single envs whose physics amplifies a rounding
+    difference in a command (the HalfCheetah's turns one ulp into O(1) within 1000 steps).
 
     Example:
         >>> batch = BatchCPG(n=3, R=[[1.0], [2.0], [0.5]], omega=0.1, mu=0.5, a=0.1, batch_size=4)
@@ -613,9 +622,11 @@ class BatchCPG(_Network):
         dt: float = 1.0,
         b: ArrayLike | None = None,
         coupling: Coupling = "chain",
+        exact: bool = False,
     ) -> None:
         if not _is_count(batch_size):
             raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+        self.exact = bool(exact)
         self._setup(n, mu, a, b, dt, coupling, rows=int(batch_size))
         self._start(R, omega, dp, init_phi, offset)
 
@@ -631,7 +642,20 @@ class BatchCPG(_Network):
     ) -> None:
         super()._setup(n, mu, a, b, dt, coupling, rows)
         self.batch_size = rows
+        # The update count at which each row next wraps its phases, as its own CPG would.
+        self._row_next_wrap = np.full(rows, _WRAP_EVERY)
         self._bind_kernel()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state["exact"], state["row_next_wrap"] = self.exact, self._row_next_wrap.copy()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.exact = state["exact"]
+        super().__setstate__(state)
+        self._row_next_wrap[...] = state["row_next_wrap"]
+        self._next_wrap = int(self._row_next_wrap.min())
 
     def _bind_kernel(self) -> None:
         """Structured update: the phase block, then the decoupled amplitude and offset pairs.
@@ -647,7 +671,7 @@ class BatchCPG(_Network):
         W, C = self._z[n:], self._c[n:]
         D = np.diag(self._M)[n:, None].copy()
         self._sin_phi = np.empty((n, self._rows))
-        torch = _import_torch()
+        torch = None if self.exact else _import_torch()
         if torch is None:
             self.backend = "numpy"
 
@@ -685,6 +709,9 @@ class BatchCPG(_Network):
 
     def update(self) -> None:
         """Advance every network by one step of length ``dt``, exactly."""
+        if self.exact:
+            self._advance(1)
+            return
         if self._dirty:
             self._refresh_input_term()
         np.matmul(self._P, self._phi, out=self._phi_next)
@@ -715,3 +742,48 @@ class BatchCPG(_Network):
         x *= Z[:, n : 2 * n]
         x += Z[:, 2 * n : 3 * n]
         return x.transpose(0, 2, 1)
+
+    def _product(self, W: FloatArray) -> FloatArray:
+        if not self.exact:
+            return super()._product(W)
+        # One matrix-vector product per row, (rows, k, 1): NumPy takes the same BLAS call as
+        # for a single CPG's (k, 1) column, where one product over all columns would not.
+        return np.matmul(W, self._zu.T[:, :, None])[:, :, 0].T
+
+    def reset(
+        self,
+        init_phi: ArrayLike | None = None,
+        *,
+        at_rest: bool = False,
+        rows: ArrayLike | None = None,
+    ) -> None:
+        """Reset the state of every row, or of ``rows`` only (indices or a boolean mask).
+
+        As :meth:`CPG.reset`: ``phi = init_phi``, rates zero, amplitudes and offsets at their
+        targets (at zero with ``at_rest=True``). ``init_phi`` is a scalar, ``(n,)``, or one row
+        per reset row, ``(len(rows), n)``. The other rows are left exactly as they were.
+        """
+        cols = np.arange(self._rows) if rows is None else np.arange(self._rows)[rows]
+        value = 0.0 if init_phi is None else init_phi
+        arr = self._as_array("init_phi", value)
+        if arr.shape == (cols.size, self.n):
+            self._finite("init_phi", arr)
+            phi = arr.T
+        else:
+            phi = super()._columns("init_phi", arr, self.n)[:, : cols.size]
+        self._phi[:, cols] = phi
+        self._r[:, cols] = 0.0 if at_rest else self._R[:, cols]
+        self._delta[:, cols] = 0.0 if at_rest else self._offset[:, cols]
+        self._h[:, cols] = self._kappa_col * self._y[:, cols]  # y' = 0
+        self._wrap_rows(cols)
+
+    def _wrap(self) -> None:
+        self._wrap_rows(np.flatnonzero(self._row_next_wrap <= self._updates))
+
+    def _wrap_rows(self, cols: NDArray[np.intp]) -> None:
+        """Wrap the phases of some rows, with a single CPG's arithmetic, and reschedule them."""
+        phi = self._phi[:, cols]
+        phi -= TWO_PI * np.floor(phi[:1] / TWO_PI)
+        self._phi[:, cols] = phi
+        self._row_next_wrap[cols] = self._updates + _WRAP_EVERY
+        self._next_wrap = int(self._row_next_wrap.min())
