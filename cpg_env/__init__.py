@@ -2,6 +2,7 @@
 
 Importing the package registers every robot of :data:`cpg_env.robots.ROBOTS` with Gymnasium:
 ``cpg_env/<Robot>-v0`` under CPG control and ``cpg_env/<Robot>Raw-v0``, its raw-action twin.
+``gymnasium.make_vec`` of any of them returns the native vector env of :mod:`cpg_env.vector`.
 It imports neither Stable-Baselines3 nor torch.
 """
 
@@ -23,6 +24,8 @@ for _robot in ROBOTS.values():
             register(
                 id=_id,
                 entry_point=f"cpg_env.robots:{_entry}",
+                # gymnasium.make_vec builds the native batch (cpg_env.vector) by default
+                vector_entry_point=f"cpg_env.vector:{_entry}_vec",
                 kwargs={"robot": _robot.name},
                 max_episode_steps=_robot.max_episode_steps,
             )

@@ -763,7 +763,7 @@ class BatchCPG(_Network):
         targets (at zero with ``at_rest=True``). ``init_phi`` is a scalar, ``(n,)``, or one row
         per reset row, ``(len(rows), n)``. The other rows are left exactly as they were.
         """
-        cols = np.arange(self._rows) if rows is None else np.arange(self._rows)[rows]
+        cols = np.arange(self._rows) if rows is None else np.arange(self._rows)[np.asarray(rows)]
         value = 0.0 if init_phi is None else init_phi
         arr = self._as_array("init_phi", value)
         if arr.shape == (cols.size, self.n):

@@ -1,0 +1,788 @@
+"""Native vector envs: ``num_envs`` copies of a registered robot stepped as one batch.
+
+``gymnasium.make_vec("cpg_env/Ant-v0", num_envs=N)`` returns a :class:`CPGVectorEnv` (and a raw
+twin's id a :class:`RawVectorEnv`): one :class:`~cpg_env.BatchCPG` computes the commands of
+every physics step of every env in one call, a :class:`PhysicsBackend` runs the physics of all
+envs on a thread pool, and observations, rewards, terminations and info come from array
+formulas over the batch (:class:`RobotTask`). Env ``i`` is the single env of the same id and
+keywords seeded with ``seed + i``, step for step and bit for bit in its physics.
+
+The physics backend is the one interface between the robots' formulas and a simulator::
+
+    class PhysicsBackend(Protocol):
+        num_envs: int             # N
+        frame_skip: int           # physics steps per env step
+        qpos: (N, nq)             # the state, after the last reset or step
+        qvel: (N, nv)
+        xpos: (N, nbody, 3)       # body positions of the last forward pass (as MjData.xpos
+                                  # after mj_step: one physics step behind the state)
+        cfrc_ext: (N, nbody, 6)   # mj_rnePostConstraint's external forces after the step;
+                                  # zero after a reset; only where the robot needs them
+        def reset(rows (r,), qpos (r, nq), qvel (r, nv)) -> None
+            # mj_resetData, set qpos and qvel, mj_forward, for the given envs
+        def step(rows (r,) | None, ctrl (r, frame_skip, nu)) -> actuator_force (r, frame_skip, nu)
+            # one mj_step per command row, the solver's warm start carried over, for the
+            # given envs (None: all); returns the force each actuator applied at each step
+
+:class:`MujocoBatchBackend` implements it with ``mujoco.batch.Batch``: its state rows are
+``mjSTATE_INTEGRATION``, which includes ``qacc_warmstart``, so that consecutive env steps
+continue the solver exactly as one ``MjData`` does, and its ``rollout`` takes the open-loop
+commands of every substep. (``mujoco.rollout`` takes the same commands but returns
+``mjSTATE_FULLPHYSICS`` states without the warm start, so every env step would restart the
+constraint solver cold and the contact robots would drift from the single env.) A GPU backend
+(MuJoCo Warp or MJX) implements the same methods on device arrays, with the CPG in torch or
+JAX beside it; the robots' formulas only read the arrays above.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from mujoco import batch as mj_batch
+from numpy.typing import NDArray
+
+from cpg_env.cpg import BatchCPG
+from cpg_env.robots import ROBOTS, Robot, make_cpg, make_raw
+from cpg_env.robots.ant import AntEnv
+from cpg_env.robots.half_cheetah import HalfCheetahEnv
+from cpg_env.robots.swimmer import SwimmerEnv
+from cpg_env.wrappers import CPGAction
+
+__all__ = [
+    "CPGVectorEnv",
+    "MujocoBatchBackend",
+    "PhysicsBackend",
+    "RawVectorEnv",
+    "RobotTask",
+    "RobotVectorEnv",
+    "make_cpg_vec",
+    "make_raw_vec",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+class PhysicsBackend(Protocol):
+    """Steps the physics of ``num_envs`` copies of one model (see the module docstring)."""
+
+    num_envs: int
+    frame_skip: int
+
+    @property
+    def qpos(self) -> FloatArray: ...
+
+    @property
+    def qvel(self) -> FloatArray: ...
+
+    @property
+    def xpos(self) -> FloatArray: ...
+
+    @property
+    def cfrc_ext(self) -> FloatArray: ...
+
+    def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None: ...
+
+    def step(self, rows: IntArray | None, ctrl: FloatArray) -> FloatArray: ...
+
+
+class MujocoBatchBackend:
+    """:class:`PhysicsBackend` on ``mujoco.batch.Batch``: C++ threads, exact warm start.
+
+    Results are bit for bit those of one ``MjData`` per env stepped with ``mj_step``, at any
+    thread count. ``num_threads=0`` uses every core. One difference from ``mj_step`` remains:
+    an env whose MuJoCo warning counters rise (a diverging simulation) stops stepping for the
+    rest of that env step, where ``mj_step`` would go on.
+
+    ``cfrc_ext=True`` (the Ant) costs one C call per env and step, in a Python loop: Gymnasium
+    computes ``cfrc_ext`` with ``mj_rnePostConstraint`` on the ``MjData`` that ``mj_step``
+    leaves, whose contacts are those of the integrator's last RK4 stage. No batched MuJoCo
+    output holds them: ``mujoco.rollout`` and ``mujoco.batch`` return states and per-stage
+    fields, and an acceleration sensor (which makes the forward pass call
+    ``mj_rnePostConstraint``) fires at the first RK4 stage and so gives other forces. The batch
+    is therefore persistent (one ``MjData`` per env) and each env's data is copied out and
+    completed after the step: about 32 us per env, some 6 % of the Ant's physics.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        num_envs: int,
+        frame_skip: int,
+        *,
+        num_threads: int = 0,
+        cfrc_ext: bool = False,
+    ) -> None:
+        self.model = model
+        self.num_envs, self.frame_skip = int(num_envs), int(frame_skip)
+        self.batch = mj_batch.Batch(
+            model, self.num_envs, nthread=int(num_threads), persistent=cfrc_ext
+        )
+        self.num_threads = self.batch.nthread
+        self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
+        self._xpos = self.batch.bind("xpos")
+        self._with_cfrc_ext = cfrc_ext
+        self._scratch = mujoco.MjData(model)
+        self._cfrc_ext = np.zeros((self.num_envs, model.nbody, 6))
+        self._force = np.zeros((self.num_envs, self.frame_skip, model.nu))
+        self._record = {"actuator_force": self._force}
+
+    @property
+    def qpos(self) -> FloatArray:
+        return self._qpos
+
+    @property
+    def qvel(self) -> FloatArray:
+        return self._qvel
+
+    @property
+    def xpos(self) -> FloatArray:
+        return self._xpos
+
+    @property
+    def cfrc_ext(self) -> FloatArray:
+        return self._cfrc_ext
+
+    def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None:
+        """As Gymnasium's ``reset``: ``mj_resetData``, then ``set_state`` (``mj_forward``)."""
+        self.batch.reset(rows, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self._qpos[rows] = qpos
+        self._qvel[rows] = qvel
+        self.batch.forward(rows)
+        # mj_forward computes no cfrc_ext without a sensor: the single env's stays zero.
+        self._cfrc_ext[rows] = 0.0
+
+    def step(self, rows: IntArray | None, ctrl: FloatArray) -> FloatArray:
+        """``frame_skip`` physics steps of the envs ``rows`` (None: all), one per command."""
+        if rows is None:
+            self.batch.rollout(self.frame_skip, ctrl, record=("actuator_force",), out=self._record)
+            force = self._force
+        else:
+            out = self.batch.rollout(self.frame_skip, ctrl, record=("actuator_force",), ids=rows)
+            force = out["actuator_force"]
+        if self._with_cfrc_ext:
+            self._complete_cfrc_ext(range(self.num_envs) if rows is None else rows.tolist())
+        return force
+
+    def _complete_cfrc_ext(self, rows: Any) -> None:
+        """``mj_rnePostConstraint`` per env, as Gymnasium's ``do_simulation`` ends (see above)."""
+        model, scratch, out = self.model, self._scratch, self._cfrc_ext
+        for i in rows:
+            self.batch.get_data(i, scratch)
+            mujoco.mj_rnePostConstraint(model, scratch)
+            out[i] = scratch.cfrc_ext
+
+
+# --------------------------------------------------------------------------- robot formulas
+class RobotTask:
+    """A robot's observation, reward, termination and info, written for a batch of envs.
+
+    Mirrors one of Gymnasium's v5 MuJoCo envs, reading its settings (reward weights, reset
+    noise, observation options) from an instance of it; every formula is an array operation
+    over the batch. Subclasses set the tracked position and the terms of their reward.
+    """
+
+    #: the subclass's counterpart, matched with ``isinstance`` on the robot
+    robot_class: type[MujocoEnv] = MujocoEnv
+    #: whether the formulas read ``cfrc_ext``
+    uses_cfrc_ext = False
+    #: info keys of a reset, in the single env's order
+    reset_keys: tuple[str, ...] = ()
+
+    def __init__(self, robot: MujocoEnv) -> None:
+        self.dt = float(robot.dt)
+        self.init_qpos, self.init_qvel = robot.init_qpos.copy(), robot.init_qvel.copy()
+        self.noise = float(robot._reset_noise_scale)  # type: ignore[attr-defined]
+        self.forward_weight = float(robot._forward_reward_weight)  # type: ignore[attr-defined]
+        self.ctrl_cost_weight = float(robot._ctrl_cost_weight)  # type: ignore[attr-defined]
+        self.exclude_xy = bool(robot._exclude_current_positions_from_observation)  # type: ignore[attr-defined]
+        self.nq, self.nv = robot.model.nq, robot.model.nv
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        """``qpos, qvel`` of a reset, from the same draws as the robot's ``reset_model``."""
+        qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
+        qvel = self.init_qvel + self.noise * rng.standard_normal(self.nv)
+        return qpos, qvel
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        """What the forward velocity is the rate of, ``(N, 2)`` or ``(N, 1)``."""
+        raise NotImplementedError
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        raise NotImplementedError
+
+    def reset_info(self, physics: PhysicsBackend) -> dict[str, FloatArray]:
+        qpos = physics.qpos
+        info = {"x_position": qpos[:, 0].copy()}
+        if "y_position" in self.reset_keys:
+            info["y_position"] = qpos[:, 1].copy()
+            info["distance_from_origin"] = np.linalg.norm(qpos[:, :2], axis=1)
+        return info
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        """Reward, termination and info of an env step, given the tracked position before it
+        and the control cost of each env."""
+        raise NotImplementedError
+
+
+class SwimmerTask(RobotTask):
+    """Swimmer-v5 (and the N-joint swimmer): forward speed of the front tip, no termination."""
+
+    robot_class = SwimmerEnv
+    reset_keys = ("x_position", "y_position", "distance_from_origin")
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
+        qvel = self.init_qvel + rng.uniform(-self.noise, self.noise, size=self.nv)
+        return qpos, qvel
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.qpos[:, 0:2].copy()
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        qpos = physics.qpos[:, 2:] if self.exclude_xy else physics.qpos
+        return np.concatenate([qpos, physics.qvel], axis=1)
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        after = physics.qpos[:, 0:2]
+        velocity = (after - before) / self.dt
+        forward = self.forward_weight * velocity[:, 0]
+        info = {
+            "x_position": after[:, 0].copy(),
+            "y_position": after[:, 1].copy(),
+            "distance_from_origin": np.linalg.norm(after, axis=1),
+            "x_velocity": velocity[:, 0],
+            "y_velocity": velocity[:, 1],
+            "reward_forward": forward,
+            "reward_ctrl": -ctrl_cost,
+        }
+        return forward - ctrl_cost, np.zeros(len(forward), bool), info
+
+
+class HalfCheetahTask(RobotTask):
+    """HalfCheetah-v5: forward speed of the root, no termination."""
+
+    robot_class = HalfCheetahEnv
+    reset_keys = ("x_position",)
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.qpos[:, 0:1].copy()
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        qpos = physics.qpos[:, 1:] if self.exclude_xy else physics.qpos
+        return np.concatenate([qpos, physics.qvel], axis=1)
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        after = physics.qpos[:, 0]
+        velocity = (after - before[:, 0]) / self.dt
+        forward = self.forward_weight * velocity
+        info = {
+            "x_position": after.copy(),
+            "x_velocity": velocity,
+            "reward_forward": forward,
+            "reward_ctrl": -ctrl_cost,
+        }
+        return forward - ctrl_cost, np.zeros(len(forward), bool), info
+
+
+class AntTask(RobotTask):
+    """Ant-v5: forward speed of the main body, survival reward, contact cost on ``cfrc_ext``,
+    termination when unhealthy."""
+
+    robot_class = AntEnv
+    uses_cfrc_ext = True
+    reset_keys = ("x_position", "y_position", "distance_from_origin")
+
+    def __init__(self, robot: MujocoEnv) -> None:
+        super().__init__(robot)
+        ant: Any = robot
+        self.main_body = int(robot.model.body(ant._main_body).id)
+        self.contact_weight = float(ant._contact_cost_weight)
+        self.healthy_weight = float(ant._healthy_reward)
+        self.terminate = bool(ant._terminate_when_unhealthy)
+        self.z_range = tuple(float(z) for z in ant._healthy_z_range)
+        self.force_low, self.force_high = (float(f) for f in ant._contact_force_range)
+        self.cfrc_in_obs = bool(ant._include_cfrc_ext_in_observation)
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.xpos[:, self.main_body, :2].copy()
+
+    def _contact_forces(self, physics: PhysicsBackend) -> FloatArray:
+        return np.clip(physics.cfrc_ext, self.force_low, self.force_high)
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        qpos = physics.qpos[:, 2:] if self.exclude_xy else physics.qpos
+        parts = [qpos, physics.qvel]
+        if self.cfrc_in_obs:
+            parts.append(self._contact_forces(physics)[:, 1:].reshape(len(qpos), -1))
+        return np.concatenate(parts, axis=1)
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        qpos, qvel = physics.qpos, physics.qvel
+        velocity = (self.position(physics) - before) / self.dt
+        finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
+        z = qpos[:, 2]
+        healthy = finite & (self.z_range[0] <= z) & (z <= self.z_range[1])
+        forward = velocity[:, 0] * self.forward_weight
+        survive = healthy * self.healthy_weight
+        contact = self.contact_weight * np.square(self._contact_forces(physics)).sum(axis=(1, 2))
+        reward = forward + survive - (ctrl_cost + contact)
+        info = {
+            "x_position": qpos[:, 0].copy(),
+            "y_position": qpos[:, 1].copy(),
+            "distance_from_origin": np.linalg.norm(qpos[:, 0:2], axis=1),
+            "x_velocity": velocity[:, 0],
+            "y_velocity": velocity[:, 1],
+            "reward_forward": forward,
+            "reward_ctrl": -ctrl_cost,
+            "reward_contact": -contact,
+            "reward_survive": survive,
+        }
+        return reward, ~healthy & self.terminate, info
+
+
+TASKS: tuple[type[RobotTask], ...] = (SwimmerTask, HalfCheetahTask, AntTask)
+
+
+def task_for(robot: MujocoEnv) -> RobotTask:
+    """The batched formulas of a robot, by its class."""
+    for task in TASKS:
+        if isinstance(robot, task.robot_class):
+            return task(robot)
+    names = ", ".join(t.robot_class.__name__ for t in TASKS)
+    raise ValueError(f"no batched formulas for {type(robot).__name__}; known robots: {names}")
+
+
+# --------------------------------------------------------------------------- vector envs
+def _masked(info: dict[str, Any], mask: NDArray[np.bool_]) -> dict[str, Any]:
+    """Gymnasium's vector info layout: each key with its ``_key`` mask of the envs it has."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        out[key] = value
+        out[f"_{key}"] = mask.copy()
+    return out
+
+
+class RobotVectorEnv(VectorEnv):
+    """What the CPG and raw vector envs share: physics, formulas, seeding, time limit, resets.
+
+    Autoreset follows Gymnasium's default, ``AutoresetMode.NEXT_STEP``: the step after an
+    env's episode ended resets that env and returns its first observation with reward 0,
+    ``terminated`` and ``truncated`` False and the reset's info (its action is ignored).
+    ``reset(seed=s)`` seeds env ``i`` with ``s + i``, as ``SyncVectorEnv``; a list gives each
+    env its seed. ``options={"reset_mask": mask}`` resets only the envs of a boolean mask.
+    Each env draws its reset noise from its own generator, as its single env does, so the
+    noise loop runs over the envs being reset (once an episode), never in a plain step.
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        template: gym.Env,
+        num_envs: int,
+        max_episode_steps: int | None,
+        num_threads: int,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs}")
+        robot = template.unwrapped
+        if not isinstance(robot, MujocoEnv):
+            raise ValueError(f"expected a MuJoCo robot, got {type(robot).__name__}")
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = max_episode_steps
+        self.robot = robot
+        self.task = task_for(robot)
+        self.frame_skip = int(robot.frame_skip)
+        self.physics: PhysicsBackend = MujocoBatchBackend(
+            robot.model,
+            self.num_envs,
+            self.frame_skip,
+            num_threads=num_threads,
+            cfrc_ext=self.task.uses_cfrc_ext,
+        )
+        self.single_observation_space = template.observation_space
+        self.single_action_space = template.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        assert isinstance(self.single_action_space, spaces.Box)
+        self._action_shape = (self.num_envs, *self.single_action_space.shape)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._before = self.task.position(self.physics)
+        self._all = np.arange(self.num_envs)
+
+    # ---------------------------------------------------------------- checks
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        """The actions as an array of the batch's shape, finite; else one ValueError."""
+        arr = np.asarray(actions)
+        if arr.dtype.kind != "f":
+            arr = arr.astype(np.float64)
+        if arr.shape != self._action_shape:
+            raise ValueError(f"actions must have shape {self._action_shape}, got {arr.shape}")
+        if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():
+            bad = np.argwhere(~np.isfinite(arr))
+            raise ValueError(
+                f"actions must be finite, got {arr[tuple(bad.T)].tolist()} at (env, index) "
+                f"{[tuple(b) for b in bad.tolist()]}"
+            )
+        return arr
+
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)):
+            return [int(seed) + i for i in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
+        return seeds
+
+    def _reset_mask(self, options: dict[str, Any] | None) -> NDArray[np.bool_] | None:
+        if options is None or "reset_mask" not in options:
+            return None
+        mask = options["reset_mask"]
+        if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_:
+            raise ValueError(f"options['reset_mask'] must be a numpy bool array, got {mask!r}")
+        if mask.shape != (self.num_envs,) or not mask.any():
+            raise ValueError(
+                f"options['reset_mask'] must have shape ({self.num_envs},) and a True value, "
+                f"got {mask}"
+            )
+        return mask
+
+    # ---------------------------------------------------------------- subclass hooks
+    def _commands(self, actions: np.ndarray) -> FloatArray:
+        """Every env's command at every physics step, ``(N, frame_skip, nu)``."""
+        raise NotImplementedError
+
+    def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
+        raise NotImplementedError
+
+    def _finish_step(
+        self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The subclass's part of the observation, reward and info of a step."""
+        return obs, reward
+
+    def _draw_extra(self, rng: np.random.Generator) -> FloatArray | None:
+        """What a reset draws after the robot's noise (the CPG's phases)."""
+        return None
+
+    def _reset_extra(self, rows: IntArray, extra: list[FloatArray | None]) -> None:
+        pass
+
+    def _observation(self, obs: FloatArray) -> FloatArray:
+        return obs
+
+    def _extra_reset_info(self, info: dict[str, Any]) -> None:
+        pass
+
+    # ---------------------------------------------------------------- reset and step
+    def _reset_rows(
+        self, rows: IntArray, seeds: Sequence[int | None]
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """Reset the envs ``rows``; their observations and reset info, one row each."""
+        qpos = np.empty((len(rows), self.task.nq))
+        qvel = np.empty((len(rows), self.task.nv))
+        extra: list[FloatArray | None] = []
+        # One generator per env (its single env's stream); the draws cannot be batched.
+        for j, (i, seed) in enumerate(zip(rows.tolist(), seeds, strict=True)):
+            rng = self._rngs[i]
+            if seed is not None or rng is None:
+                rng, _ = seeding.np_random(seed)
+                self._rngs[i] = rng
+            qpos[j], qvel[j] = self.task.draw_reset(rng)
+            extra.append(self._draw_extra(rng))
+        self.physics.reset(rows, qpos, qvel)
+        self._reset_extra(rows, extra)
+        self._elapsed[rows] = 0
+        self._autoreset[rows] = False
+        self._before[rows] = self.task.position(self.physics)[rows]
+        obs = self._observation(self.task.observe(self.physics))[rows]
+        info = self.task.reset_info(self.physics)
+        self._extra_reset_info(info)
+        return obs, {key: value[rows] for key, value in info.items()}
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """Reset every env (or those of ``options["reset_mask"]``); env ``i`` gets ``seed + i``."""
+        seeds = self._seeds(seed)
+        mask = self._reset_mask(options)
+        if seed is not None:
+            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+        if mask is None:
+            obs, info = self._reset_rows(self._all, seeds)
+            return obs, _masked(info, np.ones(self.num_envs, bool))
+        rows = np.flatnonzero(mask)
+        row_obs, row_info = self._reset_rows(rows, [seeds[i] for i in rows])
+        obs = self._observation(self.task.observe(self.physics))
+        obs[rows] = row_obs
+        masked: dict[str, Any] = {}
+        for key, value in row_info.items():
+            full = np.zeros((self.num_envs, *value.shape[1:]), value.dtype)
+            full[rows] = value
+            masked[key], masked[f"_{key}"] = full, mask.copy()
+        return obs, masked
+
+    def step(
+        self, actions: Any
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Step every env; envs whose episode ended at the last step are reset instead."""
+        actions = self._check_actions(actions)
+        resetting = self._autoreset.copy()
+        stepping = np.flatnonzero(~resetting) if resetting.any() else None
+        ctrl = self._commands(actions)
+        if stepping is None:
+            force = self.physics.step(None, ctrl)
+        else:
+            force = np.zeros((self.num_envs, *ctrl.shape[1:]))
+            if stepping.size:
+                force[stepping] = self.physics.step(stepping, ctrl[stepping])
+        ctrl_cost = self._control_cost(actions, force)
+        reward, terminated, info = self.task.step_values(self.physics, self._before, ctrl_cost)
+        obs = self._observation(self.task.observe(self.physics))
+        obs, reward = self._finish_step(obs, reward, info, force)
+        self._before = self.task.position(self.physics)
+        self._elapsed += 1
+        limit = self.max_episode_steps
+        truncated = self._elapsed >= limit if limit is not None else np.zeros_like(terminated)
+        if stepping is None:
+            self._autoreset = terminated | truncated
+            return obs, reward, terminated, truncated, _masked(info, np.ones(self.num_envs, bool))
+        return self._step_with_resets(obs, reward, terminated, truncated, info, resetting)
+
+    def _step_with_resets(
+        self,
+        obs: FloatArray,
+        reward: FloatArray,
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        info: dict[str, Any],
+        resetting: NDArray[np.bool_],
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """A step in which some envs reset (``resetting``): their rows take the reset's."""
+        rows = np.flatnonzero(resetting)
+        row_obs, row_info = self._reset_rows(rows, [None] * len(rows))
+        obs[rows] = row_obs
+        reward = np.asarray(reward, dtype=np.float64)
+        reward[rows] = 0.0
+        terminated[rows] = False
+        truncated[rows] = False
+        self._autoreset = terminated | truncated
+        out: dict[str, Any] = {}
+        for key, value in info.items():
+            value = np.array(value)
+            mask = ~resetting
+            if key in row_info:
+                value[rows] = row_info[key]
+                mask = np.ones(self.num_envs, bool)
+            else:
+                value[rows] = 0
+            out[key], out[f"_{key}"] = value, mask
+        for key, value in row_info.items():
+            if key not in info:
+                full = np.zeros((self.num_envs, *value.shape[1:]), value.dtype)
+                full[rows] = value
+                out[key], out[f"_{key}"] = full, resetting.copy()
+        return obs, reward, terminated, truncated, out
+
+
+class RawVectorEnv(RobotVectorEnv):
+    """A raw twin as a native vector env: actions are motor commands held over the env step.
+
+    Each env equals ``gymnasium.make(raw_id)`` (seeded ``seed + i``): the same physics bit for
+    bit, the control cost on the action as given (``float32`` actions give a ``float32``
+    cost, as the single env's), and ``info["actuator_force"]`` ``(N, frame_skip, nu)``.
+
+    Example:
+        >>> import gymnasium as gym, cpg_env
+        >>> envs = gym.make_vec("cpg_env/SwimmerRaw-v0", num_envs=3)
+        >>> obs, info = envs.reset(seed=0)
+        >>> obs.shape, envs.single_observation_space.shape
+        ((3, 8), (8,))
+        >>> obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        >>> info["actuator_force"].shape
+        (3, 4, 2)
+    """
+
+    def __init__(
+        self, num_envs: int, robot: str, max_episode_steps: int | None = None, **kwargs: Any
+    ) -> None:
+        num_threads = _num_threads(kwargs)
+        self.robot_spec: Robot = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
+        template = make_raw(robot, **kwargs)
+        super().__init__(template, num_envs, max_episode_steps, num_threads)
+        self._ctrl_weight = self.task.ctrl_cost_weight
+
+    def _commands(self, actions: np.ndarray) -> FloatArray:
+        return np.broadcast_to(
+            actions[:, None, :], (self.num_envs, self.frame_skip, actions.shape[1])
+        )
+
+    def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
+        # As the robot: weight * sum(action ** 2), in the action's own precision.
+        return self._ctrl_weight * np.square(actions).sum(axis=1)
+
+    def _finish_step(
+        self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        # The last physics step's force, repeated, as ActuatorForceInfoMixin reports it.
+        info["actuator_force"] = np.repeat(force[:, -1:], self.frame_skip, axis=1)
+        return obs, reward
+
+
+class CPGVectorEnv(RobotVectorEnv):
+    """A CPG robot as a native vector env: one :class:`~cpg_env.BatchCPG` for all envs.
+
+    Takes the keywords of ``gymnasium.make`` of the same id (the robot's and the CPG's), plus
+    ``num_threads`` (physics threads; 0, the default, uses every core). Env ``i`` equals
+    ``gymnasium.make(id, **kwargs)`` reset with ``seed + i``: commands and physics bit for bit
+    (the CPG runs with ``exact=True``), observations, rewards and info to rounding.
+
+    Example:
+        >>> import gymnasium as gym, cpg_env
+        >>> envs = gym.make_vec("cpg_env/Swimmer-v0", num_envs=4)
+        >>> type(envs).__name__, envs.metadata["autoreset_mode"].name
+        ('CPGVectorEnv', 'NEXT_STEP')
+        >>> obs, info = envs.reset(seed=0)
+        >>> obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        >>> obs.shape, reward.shape, info["cpg_output"].shape
+        ((4, 20), (4,), (4, 4, 2))
+    """
+
+    def __init__(
+        self, num_envs: int, robot: str, max_episode_steps: int | None = None, **kwargs: Any
+    ) -> None:
+        num_threads = _num_threads(kwargs)
+        self.robot_spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
+        template = make_cpg(robot, **kwargs)
+        super().__init__(template, num_envs, max_episode_steps, num_threads)
+        assert isinstance(template, CPGAction)
+        self._setup_cpg(template)
+
+    def _setup_cpg(self, layer: CPGAction) -> None:
+        """The single env's CPG settings and input map, for a batch (all precomputed)."""
+        single = layer.cpg
+        self.n_channels = n = layer.n_channels
+        self.cpg = BatchCPG(
+            n,
+            R=0.0,
+            omega=0.0,
+            mu=single.mu,
+            a=single.a,
+            b=single.b,
+            dt=single.dt,
+            coupling=single.pairs,
+            batch_size=self.num_envs,
+            exact=True,
+        )
+        # The layer's private maps are read, not copied by hand, so the two cannot drift.
+        self._u0, self._U = layer._u0, layer._U
+        self._torque = layer.mode == "torque"
+        if self._torque:
+            self._ctrl_mid, self._ctrl_half = layer._ctrl_mid, layer._ctrl_half
+        self._order = layer._to_actuator_order
+        self._ctrl_weight = layer.ctrl_cost_weight
+        self._feature_scale = layer._feature_scale
+        self._init_phase = layer._init_phase
+        self._cpg_output: FloatArray = np.zeros((self.num_envs, self.frame_skip, n))
+        self.cpg.set_inputs(np.broadcast_to(self._u0, (self.num_envs, self._u0.size)))
+
+    def _commands(self, actions: np.ndarray) -> FloatArray:
+        a = np.minimum(np.maximum(actions.astype(np.float64, copy=False), -1.0), 1.0)
+        # One (1, k) @ (k, w) product per env: the single env's vector-matrix product, bit
+        # for bit (one (N, k) @ (k, w) product rounds differently).
+        u = self._u0 + np.matmul(a[:, None, :], self._U)[:, 0]
+        self.cpg.set_inputs(u, validate=False)
+        x = self.cpg.rollout(self.frame_skip).transpose(1, 0, 2)  # (N, k, n)
+        self._cpg_output = x
+        commands = self._ctrl_mid + self._ctrl_half * x if self._torque else x
+        if self._order is not None:
+            commands = commands[..., self._order]
+        return np.ascontiguousarray(commands)
+
+    def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
+        # The robot charges no control cost (it is stepped with a zero action); the CPG layer
+        # charges the applied forces, mean over physics steps.
+        return np.zeros(self.num_envs)
+
+    def _finish_step(
+        self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        flat = force.reshape(self.num_envs, -1)
+        ctrl_cost = self._ctrl_weight * np.einsum("ij,ij->i", flat, flat) / self.frame_skip
+        info["reward_ctrl"] = -ctrl_cost
+        info["actuator_force"] = force.copy()
+        info["cpg_output"] = np.ascontiguousarray(self._cpg_output)
+        info["cpg_state"] = self._state
+        return obs, reward - ctrl_cost
+
+    def _draw_extra(self, rng: np.random.Generator) -> FloatArray | None:
+        if isinstance(self._init_phase, str):
+            return rng.uniform(0.0, 2.0 * np.pi, self.n_channels)
+        return np.asarray(self._init_phase, dtype=np.float64)
+
+    def _reset_extra(self, rows: IntArray, extra: list[FloatArray | None]) -> None:
+        self.cpg.reset(np.array(extra), at_rest=True, rows=rows)
+
+    def _observation(self, obs: FloatArray) -> FloatArray:
+        state = self._state = self.cpg.state
+        n = self.n_channels
+        phi = state[:, :n]
+        return np.concatenate(
+            [obs, np.sin(phi), np.cos(phi), state[:, n:] * self._feature_scale], axis=1
+        )
+
+    def _extra_reset_info(self, info: dict[str, Any]) -> None:
+        info["cpg_state"] = self._state
+
+
+def _num_threads(kwargs: dict[str, Any]) -> int:
+    value = kwargs.pop("num_threads", 0)
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"num_threads must be an integer >= 0 (0: every core), got {value!r}")
+    if kwargs.get("render_mode") is not None:
+        raise ValueError(
+            f"the native vector env does not render, got render_mode={kwargs['render_mode']!r}; "
+            "use gymnasium.make_vec(..., vectorization_mode='sync') to render"
+        )
+    return int(value)
+
+
+def _unknown(robot: str) -> Robot:
+    raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
+
+
+def make_cpg_vec(num_envs: int = 1, **kwargs: Any) -> CPGVectorEnv:
+    """``vector_entry_point`` of the CPG ids (``robot`` comes from the registry's kwargs)."""
+    return CPGVectorEnv(num_envs, **kwargs)
+
+
+def make_raw_vec(num_envs: int = 1, **kwargs: Any) -> RawVectorEnv:
+    """``vector_entry_point`` of the raw twins."""
+    return RawVectorEnv(num_envs, **kwargs)
