@@ -1,21 +1,42 @@
 """Build Stable-Baselines3 objects from a config: vectorised envs, VecNormalize, PPO; and load
-a trained agent back from its run directory with its frozen normalisation statistics."""
+a trained agent back from its run directory with its frozen normalisation statistics.
+
+``vec_env: batched`` trains on the native vector env of ``gymnasium.make_vec`` (cpg_env.vector)
+through :class:`BatchedVecEnv`, with SB3's ``VecMonitor`` in place of one ``Monitor`` per env."""
 
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.monitor import ResultsWriter
+from stable_baselines3.common.vec_env import (
+    DummyVecEnv,
+    SubprocVecEnv,
+    VecEnv,
+    VecMonitor,
+    VecNormalize,
+)
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
 from agents.config import ConfigError, load_run_config
 
-__all__ = ["Agent", "gym_id", "load_agent", "make_eval_env", "make_model", "make_training_env"]
+__all__ = [
+    "Agent",
+    "BatchedVecEnv",
+    "gym_id",
+    "load_agent",
+    "make_eval_env",
+    "make_model",
+    "make_training_env",
+]
 
 ACTIVATION_FNS = {
     "tanh": torch.nn.Tanh,
@@ -46,21 +67,124 @@ def make_training_env(
     ``stats``: continue from saved VecNormalize statistics. ``append``: continue the monitor
     CSVs in ``monitor_dir`` instead of starting them afresh.
     """
-    vec_cls = SubprocVecEnv if config["vec_env"] == "subproc" else DummyVecEnv
-    venv = make_vec_env(
-        gym_id(config["env_id"]),
-        n_envs=config["n_envs"],
-        seed=config["seed"],
-        vec_env_cls=vec_cls,
-        env_kwargs=config["env_kwargs"],
-        monitor_dir=None if monitor_dir is None else str(monitor_dir),
-        monitor_kwargs={"override_existing": not append},
-    )
+    venv: VecEnv
+    if config["vec_env"] == "batched":
+        venv = make_batched_env(config, monitor_dir, append=append)
+    else:
+        vec_cls = SubprocVecEnv if config["vec_env"] == "subproc" else DummyVecEnv
+        venv = make_vec_env(
+            gym_id(config["env_id"]),
+            n_envs=config["n_envs"],
+            seed=config["seed"],
+            vec_env_cls=vec_cls,
+            env_kwargs=config["env_kwargs"],
+            monitor_dir=None if monitor_dir is None else str(monitor_dir),
+            monitor_kwargs={"override_existing": not append},
+        )
     if stats is not None:
         return VecNormalize.load(str(stats), venv)
     if config["normalize"]:
         venv = VecNormalize(venv, gamma=ppo_gamma(config), **config["normalize_kwargs"])
     return venv
+
+
+class BatchedVecEnv(VecEnv):
+    """SB3's ``VecEnv`` over a Gymnasium vector env with next-step autoreset.
+
+    SB3 resets an env in the step that ends its episode: the step's observation is then the
+    new episode's first, the last one goes to ``info["terminal_observation"]``, and
+    ``info["TimeLimit.truncated"]`` marks a time limit. This adapter resets the ended envs at
+    once (``reset_mask``), so they continue exactly as ``DummyVecEnv`` of the single envs
+    does; ``seed(s)`` seeds env ``i`` with ``s + i`` at the next reset, as there. Info dicts
+    carry only those keys (the vector env's own info stays in :attr:`last_info`).
+    """
+
+    def __init__(self, venv: gym.vector.VectorEnv) -> None:
+        self.venv = venv
+        super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
+        self._actions: np.ndarray | None = None
+        self.last_info: dict[str, Any] = {}
+
+    def reset(self) -> np.ndarray:
+        seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
+        # Gymnasium types seed as an int; its vector envs (and cpg_env's) take a list too.
+        reset: Any = self.venv.reset
+        obs, self.last_info = reset(seed=seeds)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, reward, terminated, truncated, self.last_info = self.venv.step(self._actions)
+        done = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if done.any():
+            for i in np.flatnonzero(done).tolist():
+                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            fresh, _ = self.venv.reset(options={"reset_mask": done})
+            obs = np.where(done[:, None], fresh, obs)
+        return obs, reward.astype(np.float32), done, infos
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _indices(self, indices: VecEnvIndices) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """The vector env's attribute, once per requested env (it is shared by all)."""
+        return [getattr(self.venv, attr_name) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
+        method = getattr(self.venv, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+
+def make_batched_env(
+    config: dict[str, Any], monitor_dir: Path | None = None, *, append: bool = False
+) -> VecEnv:
+    """The config's env as one native vector env, seeded as ``make_vec_env`` seeds, with a
+    ``VecMonitor`` writing ``monitor_dir/batched.monitor.csv`` (continued when ``append``)."""
+    import cpg_env  # noqa: F401  registers the ids
+
+    registry_id = config["env_id"].split(":", 1)[-1]
+    native = gym.make_vec(registry_id, num_envs=config["n_envs"], **config["env_kwargs"])
+    venv = BatchedVecEnv(native)
+    venv.seed(config["seed"])
+    filename = None if monitor_dir is None else str(Path(monitor_dir) / "batched")
+    if monitor_dir is not None:
+        Path(monitor_dir).mkdir(parents=True, exist_ok=True)
+    monitored = VecMonitor(venv, filename)
+    if append and filename is not None:
+        # VecMonitor always starts its CSV afresh; a resumed run continues it.
+        header: dict[str, float | str] = {"t_start": monitored.t_start, "env_id": registry_id}
+        monitored.results_writer = ResultsWriter(filename, header=header, override_existing=False)
+    return monitored
 
 
 def make_eval_env(config: dict[str, Any], seed: int) -> VecEnv:

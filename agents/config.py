@@ -38,7 +38,7 @@ def default_config() -> dict[str, Any]:
         "env_id": "cpg_env/Swimmer-v0",
         "env_kwargs": {},
         "n_envs": 4,
-        "vec_env": "dummy",  # dummy | subproc
+        "vec_env": "dummy",  # dummy | subproc | batched (native vector env, cpg_env.vector)
         "normalize": True,  # VecNormalize; its gamma is PPO's
         "normalize_kwargs": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
         "total_timesteps": 200_000,
@@ -79,7 +79,7 @@ def section_keys(section: str) -> tuple[str, ...] | None:
     }.get(section)
 
 
-CHOICES = {"vec_env": ("dummy", "subproc"), "device": ("cpu", "cuda", "auto")}
+CHOICES = {"vec_env": ("dummy", "subproc", "batched"), "device": ("cpu", "cuda", "auto")}
 
 
 def read_mapping(path: str | Path, what: str = "config") -> dict[str, Any]:
