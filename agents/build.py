@@ -179,9 +179,9 @@ def make_batched_env(
     filename = None if monitor_dir is None else str(Path(monitor_dir) / "batched")
     if monitor_dir is not None:
         Path(monitor_dir).mkdir(parents=True, exist_ok=True)
-    monitored = VecMonitor(venv, filename)
+    # VecMonitor always starts its CSV afresh; a resumed run continues it instead.
+    monitored = VecMonitor(venv, None if append else filename)
     if append and filename is not None:
-        # VecMonitor always starts its CSV afresh; a resumed run continues it.
         header: dict[str, float | str] = {"t_start": monitored.t_start, "env_id": registry_id}
         monitored.results_writer = ResultsWriter(filename, header=header, override_existing=False)
     return monitored
@@ -189,9 +189,17 @@ def make_batched_env(
 
 def make_eval_env(config: dict[str, Any], seed: int) -> VecEnv:
     """One env for periodic evaluation, normalised like training but frozen."""
-    venv = make_vec_env(
-        gym_id(config["env_id"]), n_envs=1, seed=seed, env_kwargs=config["env_kwargs"]
-    )
+    venv: VecEnv
+    if config["vec_env"] == "batched":
+        # The same wrapper layers as training (VecMonitor under VecNormalize), which
+        # EvalCallback's normalisation sync walks in lockstep; still one single env.
+        venv = DummyVecEnv([lambda: gym.make(gym_id(config["env_id"]), **config["env_kwargs"])])
+        venv.seed(seed)
+        venv = VecMonitor(venv)
+    else:
+        venv = make_vec_env(
+            gym_id(config["env_id"]), n_envs=1, seed=seed, env_kwargs=config["env_kwargs"]
+        )
     if config["normalize"]:
         venv = VecNormalize(
             venv,

@@ -258,3 +258,21 @@ def test_registry_covers_every_id():
             == f"cpg_env.vector:make_{'raw' if 'Raw' in env_id else 'cpg'}_vec"
         )
     assert set(cpg_env.ENV_IDS) | set(cpg_env.RAW_ENV_IDS) == set(ALL_IDS)
+
+
+@pytest.mark.slow
+def test_train_py_with_batched_envs_resumes_and_writes_monitor_csv(tmp_path):
+    from tests.test_cli import ROOT, TINY, run
+
+    run_dir = tmp_path / "run"
+    first = run("train.py", str(ROOT / "configs" / "swimmer_cpg.yaml"), *TINY, "--set",
+                "vec_env=batched", "--set", "env_kwargs.max_episode_steps=32", "--run-dir",
+                str(run_dir), "--no-progress", cwd=tmp_path, timeout=120)  # fmt: skip
+    assert first.returncode == 0, first.stderr
+    done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "512", "--no-progress",
+               cwd=tmp_path, timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "done: 512 steps in" in done.stdout
+    rows = (run_dir / "monitor" / "batched.monitor.csv").read_text().splitlines()
+    # header lines, then one row per 32-step episode of 4 envs over both sessions
+    assert rows[1] == "r,l,t" and len([r for r in rows if r.endswith(tuple("0123456789"))]) >= 12
