@@ -115,9 +115,9 @@ def _fresh_run_dir(run_dir: Path, sha: str) -> None:
     config_file = run_dir / "config.yaml"
     if not config_file.is_file():
         return
-    from agents.build import read_run_config
+    from agents.config import load_run_config
 
-    if config_sha(read_run_config(run_dir)) != sha:
+    if config_sha(load_run_config(run_dir)) != sha:
         run_dir.rename(run_dir.with_name(f"{run_dir.name}__stale_{int(time.time())}"))
 
 
@@ -167,13 +167,14 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
 
 def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None) -> None:
     """Evaluate a run's final model once more, keeping every number (smoothness, energy)."""
-    from agents.build import load_agent, read_run_config
+    from agents.build import load_agent
+    from agents.config import load_run_config
     from agents.evaluate import evaluate
 
     path = out / "final" / f"{run_dir.name}.json"
     if not (run_dir / "model.zip").is_file():
         return
-    sha = sha or config_sha(read_run_config(run_dir))
+    sha = sha or config_sha(load_run_config(run_dir))
     if path.is_file():
         old = json.loads(path.read_text())
         if old.get("config_sha") == sha and "mean_smoothness_sm" in old:
@@ -201,6 +202,21 @@ def log_trial(log: Path, robot: str, variant: str, seed: int, sha: str, override
             "budget": r["checkpoint"], "seed": seed, "mean_return": r["mean_return"],
             "evaluation": "fresh, deterministic, 10 episodes", "config_sha": sha,
         })  # fmt: skip
+
+
+def sync_tuning_log(out: Path) -> None:
+    """Log every trial under ``out/tuning`` that the log lacks (idempotent)."""
+    for path in sorted((out / "tuning").glob("*_s*.jsonl")):
+        records = read_results(path)
+        if not records:
+            continue
+        first = records[0]
+        robot, variant, seed = first["robot"], first["variant"], first["seed"]
+        if variant not in read_variants().get(robot, {}) and variant not in ARMS:
+            continue
+        _, overrides = variant_spec(robot, variant)
+        sha = config_sha(variant_config(robot, variant, seed, 1))
+        log_trial(out / "tuning.jsonl", robot, variant, seed, sha, overrides, path)
 
 
 def run_open_loop(robot: str, out: Path, episodes: int) -> None:
@@ -275,12 +291,14 @@ def main() -> None:
                 write_final(run_dir, args.out, args.episodes)
         write_report(args.out)
     elif args.report:
+        sync_tuning_log(args.out)
         write_report(args.out)
     elif args.job:
         robot, variant, seed = args.job
         run_job(robot, variant, int(seed), sorted(args.checkpoints), args.out, args.episodes)
     else:
         run_all(args)
+        sync_tuning_log(args.out)
         if not args.tune:
             write_report(args.out)
 
