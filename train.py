@@ -3,6 +3,8 @@
     python train.py configs/swimmer_cpg.yaml [--total-timesteps N] [--seed S] [--n-envs K]
         [--run-dir DIR] [--device cpu|cuda|auto] [--set ppo.learning_rate=3e-4 ...]
     python train.py --resume RUN_DIR [--total-timesteps N]
+    python train.py configs/swimmer_cpg_rllib.yaml [--ray-address ADDR] [--num-env-runners K]
+        [--envs-per-runner E] ...   (backend rllib: RLlib PPO, on a Ray cluster or locally)
 
 Writes everything into the run directory (default runs/<config>__s<seed>__<timestamp>/) and
 prints a one-line summary. Ctrl-C saves the model and its statistics; --resume continues.
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.config import ConfigError, apply_overrides, load_config, load_run_config, validate
+from agents.rllib_backend import RunError
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -36,12 +39,57 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="override any config value, e.g. --set ppo.learning_rate=3e-4 (repeatable)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rllib = parser.add_argument_group("backend rllib")
+    rllib.add_argument(
+        "--ray-address", metavar="ADDR", help="join this Ray cluster (default: RAY_ADDRESS; "
+        "without either, a local Ray instance is started and shut down)",
+    )  # fmt: skip
+    rllib.add_argument("--num-env-runners", type=_count, metavar="K", help="sampling workers")
+    rllib.add_argument("--envs-per-runner", type=_count, metavar="E", help="envs in each one")
     args = parser.parse_args(argv)
     if (args.config is None) == (args.resume is None):
         parser.error("give a CONFIG to start a run, or --resume RUN_DIR to continue one")
     if args.resume is not None and (args.set or args.seed is not None or args.n_envs):
         parser.error("--resume continues a run as configured; only --total-timesteps may change")
     return args
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
+FANOUT = {"num_env_runners": "--num-env-runners", "num_envs_per_env_runner": "--envs-per-runner"}
+
+
+def fanout(args: argparse.Namespace) -> dict[str, int]:
+    """The ``rllib`` keys that --num-env-runners and --envs-per-runner set."""
+    given = {
+        "num_env_runners": args.num_env_runners,
+        "num_envs_per_env_runner": args.envs_per_runner,
+    }
+    if given["num_envs_per_env_runner"] == 0:
+        raise ConfigError("--envs-per-runner must be >= 1, got 0")
+    return {key: value for key, value in given.items() if value is not None}
+
+
+def check_backend(config: dict[str, Any], args: argparse.Namespace) -> None:
+    """The rllib options only go with backend rllib."""
+    if config["backend"] == "rllib":
+        return
+    for key, value in (("--ray-address", args.ray_address), *(
+        (FANOUT[k], v) for k, v in fanout(args).items()
+    )):  # fmt: skip
+        if value is not None:
+            raise ConfigError(
+                f"{key} goes with backend rllib, the config's backend is {config['backend']!r} "
+                "(use --set backend=rllib on a config with an rllib section)"
+            )
 
 
 def summary_line(summary: dict[str, Any]) -> str:
@@ -53,8 +101,8 @@ def summary_line(summary: dict[str, Any]) -> str:
             count += f" (the run already had {summary['start_timesteps']}; asked for {asked})"
         else:
             count += (
-                f" (PPO trains whole rollouts of n_steps x n_envs = {summary['rollout_steps']};"
-                f" asked for {asked})"
+                f" ({summary.get('rollout_text', 'PPO trains whole rollouts of n_steps x n_envs')}"
+                f" = {summary['rollout_steps']}; asked for {asked})"
             )
     last = "none" if summary["last_eval"] is None else f"{summary['last_eval']:.1f}"
     state = "interrupted, saved" if summary["interrupted"] else "done"
@@ -73,8 +121,47 @@ def start_config(args: argparse.Namespace) -> dict[str, Any]:
         "n_envs": args.n_envs,
         "device": args.device,
     }
-    apply_overrides(config, [f"{k}={v}" for k, v in cli.items() if v is not None])
-    return validate(config)
+    overrides = [f"{k}={v}" for k, v in cli.items() if v is not None]
+    overrides += [f"rllib.{k}={v}" for k, v in fanout(args).items()]
+    apply_overrides(config, overrides)
+    config = validate(config)
+    check_backend(config, args)
+    return config
+
+
+def start(args: argparse.Namespace) -> dict[str, Any]:
+    config = start_config(args)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    run_dir = args.run_dir or Path("runs") / f"{args.config.stem}__s{config['seed']}__{stamp}"
+    if config["backend"] == "rllib":
+        from agents import rllib_backend
+
+        return rllib_backend.start_run(
+            config, run_dir, ray_address=args.ray_address, progress_bar=not args.no_progress
+        )
+    from agents.training import start_run
+
+    return start_run(config, run_dir, progress_bar=not args.no_progress)
+
+
+def resume(args: argparse.Namespace) -> dict[str, Any]:
+    config = load_run_config(args.resume)  # a damaged run directory answers before torch loads
+    check_backend(config, args)
+    if config["backend"] == "rllib":
+        from agents import rllib_backend
+
+        return rllib_backend.resume_run(
+            args.resume,
+            total_timesteps=args.total_timesteps,
+            overrides=fanout(args),
+            ray_address=args.ray_address,
+            progress_bar=not args.no_progress,
+        )
+    from agents.training import resume_run
+
+    return resume_run(
+        args.resume, total_timesteps=args.total_timesteps, progress_bar=not args.no_progress
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,25 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         # Imported after the config is read, so that --help and input errors answer at once,
         # without loading torch.
-        if args.resume is not None:
-            load_run_config(args.resume)  # a damaged run directory answers before torch loads
-            from agents.training import resume_run
-
-            summary = resume_run(
-                args.resume,
-                total_timesteps=args.total_timesteps,
-                progress_bar=not args.no_progress,
-            )
-        else:
-            config = start_config(args)
-            stamp = time.strftime("%Y%m%d-%H%M%S")
-            run_dir = (
-                args.run_dir or Path("runs") / f"{args.config.stem}__s{config['seed']}__{stamp}"
-            )
-            from agents.training import start_run
-
-            summary = start_run(config, run_dir, progress_bar=not args.no_progress)
-    except (ConfigError, OSError) as err:
+        summary = resume(args) if args.resume is not None else start(args)
+    except (ConfigError, OSError, RunError) as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
     print(summary_line(summary))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -14,6 +14,9 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 from agents.config import ConfigError, load_run_config
+
+if TYPE_CHECKING:
+    from agents.evaluate import Policy
 
 __all__ = ["Agent", "gym_id", "load_agent", "make_eval_env", "make_model", "make_training_env"]
 
@@ -119,10 +122,16 @@ class Agent:
         return action
 
 
-def load_agent(run_dir: str | Path, best: bool = False, device: str = "cpu") -> Agent:
-    """Load ``model.zip`` (or ``best_model.zip``) with the statistics saved beside it."""
+def load_agent(run_dir: str | Path, best: bool = False, device: str = "cpu") -> Policy:
+    """Load ``model.zip`` (or ``best_model.zip``) with the statistics saved beside it; of an
+    RLlib run (``backend: rllib``), its ``checkpoint/`` (or ``best_checkpoint/``) with its
+    observation filter (:func:`agents.rllib_backend.load_rllib_agent`)."""
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
+    if config["backend"] == "rllib":
+        from agents.rllib_backend import load_rllib_agent
+
+        return load_rllib_agent(run_dir, best=best, device=device)
     prefix = "best_" if best else ""
     model_path = run_dir / f"{prefix}model.zip"
     if not model_path.is_file():

@@ -1,8 +1,9 @@
 """Experiment configs: the defaults (in one place), loading YAML, overrides and validation.
 
 A config is a nested dict whose keys match the Python names they set: top-level keys are this
-module's, ``ppo`` keys are Stable-Baselines3 ``PPO`` arguments, ``env_kwargs`` go to
-``gymnasium.make``. Every problem raises :class:`ConfigError` with one readable line.
+module's, ``ppo`` keys are Stable-Baselines3 ``PPO`` arguments, ``rllib`` keys RLlib
+``PPOConfig`` settings (``backend: rllib``), ``env_kwargs`` go to ``gymnasium.make``. Every
+problem raises :class:`ConfigError` with one readable line.
 """
 
 from __future__ import annotations
@@ -44,7 +45,9 @@ def default_config() -> dict[str, Any]:
         "total_timesteps": 200_000,
         "seed": 0,
         "device": "cpu",  # cpu | cuda | auto
+        "backend": "sb3",  # sb3 (Stable-Baselines3) | rllib (Ray RLlib)
         "ppo": {},  # any PPO argument by its SB3 name, e.g. learning_rate, n_steps
+        "rllib": {},  # backend rllib: PPOConfig settings by their RLlib names, e.g. lr, lambda_
         "eval": {"freq": 10_000, "episodes": 5},  # freq in env steps, summed over envs
         "checkpoint_freq": 50_000,  # env steps, summed over envs
     }
@@ -79,7 +82,11 @@ def section_keys(section: str) -> tuple[str, ...] | None:
     }.get(section)
 
 
-CHOICES = {"vec_env": ("dummy", "subproc"), "device": ("cpu", "cuda", "auto")}
+CHOICES = {
+    "backend": ("sb3", "rllib"),
+    "vec_env": ("dummy", "subproc"),
+    "device": ("cpu", "cuda", "auto"),
+}
 
 
 def read_mapping(path: str | Path, what: str = "config") -> dict[str, Any]:
@@ -205,6 +212,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     for sub in ("freq", "episodes"):
         config["eval"][sub] = _number(f"eval.{sub}", config["eval"][sub], int)
     _check_ppo(config["ppo"])
+    _check_rllib(config)
     _check_env(config["env_id"], config["env_kwargs"])
     return config
 
@@ -244,6 +252,19 @@ def _check_ppo(ppo: dict[str, Any]) -> None:
             f"ppo.policy_kwargs.activation_fn must be one of {', '.join(ACTIVATIONS)}, "
             f"got {activation!r}"
         )
+
+
+def _check_rllib(config: dict[str, Any]) -> None:
+    """The ``rllib`` section, checked against RLlib's PPOConfig where Ray is installed (an SB3
+    run's unused section is not checked where it is not)."""
+    from importlib.util import find_spec
+
+    if config["backend"] != "rllib" and (not config["rllib"] or find_spec("ray") is None):
+        return
+    from agents.rllib_backend import check_rllib, require_ray
+
+    require_ray()
+    check_rllib(config["rllib"])
 
 
 def _check_env(env_id: str, env_kwargs: dict[str, Any]) -> None:

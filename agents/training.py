@@ -24,7 +24,7 @@ from agents.config import ConfigError, load_run_config
 
 __all__ = ["resume_run", "start_run", "train", "versions"]
 
-PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy")
+PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy", "ray")
 
 
 def versions() -> dict[str, str]:

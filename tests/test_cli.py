@@ -15,7 +15,9 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+ALL_CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+# The SB3 configs; those of backend rllib are tested in tests/test_rllib.py.
+CONFIGS = [c for c in ALL_CONFIGS if yaml.safe_load(c.read_text()).get("backend") != "rllib"]
 TINY = [
     "--total-timesteps", "256",
     "--set", "ppo.n_steps=64",
@@ -308,6 +310,24 @@ BAD_TRAIN = [
         "damaged_run/config.yaml: unknown config key 'n_env'",
     ),  # fmt: skip
 ]
+
+
+def test_backend_rllib_without_ray_gives_one_clear_line(tmp_path):
+    from importlib.util import find_spec
+
+    if find_spec("ray") is not None:
+        pytest.skip("Ray is installed here; this checks the message where it is not")
+    for args in (
+        [str(ROOT / "configs" / "swimmer_cpg_rllib.yaml")],
+        [str(ROOT / "configs" / "swimmer_cpg.yaml"), "--set", "backend=rllib"],
+    ):
+        done = run("train.py", *args, "--run-dir", str(tmp_path / "run"), cwd=tmp_path)
+        assert done.returncode == 2 and "Traceback" not in done.stderr
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1, done.stderr
+        assert "backend rllib needs Ray RLlib, which is not installed" in lines[0]
+        assert "pip install -e '.[rllib]'" in lines[0]
+        assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("args, message", BAD_TRAIN)

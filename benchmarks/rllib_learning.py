@@ -1,0 +1,175 @@
+"""RLlib backend evidence: does RLlib's PPO learn Swimmer within 300k steps, and how fast does
+it sample against the number of env runners, side by side with Stable-Baselines3?
+
+Run it inside a loopback-only network namespace (it starts Ray; it refuses otherwise):
+
+    unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --learning
+        [--seeds 0 1 2] [--total-timesteps 300000]'
+    unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --throughput
+        [--runners 1 2] [--steps 40000]'
+
+``--learning`` trains ``configs/swimmer_cpg_rllib.yaml`` per seed through ``train.py`` (a
+local Ray instance), keeps the evaluation log of the run (5 episodes every 20k steps) and
+evaluates the final checkpoint fresh with ``agents.evaluate`` (deterministic, 10 episodes,
+seeds 10000 to 10009): one JSON line per seed in ``benchmarks/results/rllib_swimmer_s<seed>.jsonl``.
+``--throughput`` trains the same config with each number of env runners (2 envs each) and SB3's
+``configs/swimmer_cpg.yaml`` for the same steps, one after the other on the same machine; env
+steps per second over the whole run and over the iterations after the first: one JSON line
+per measurement in ``benchmarks/results/rllib_throughput.jsonl``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+RUNS = RESULTS / "runs"
+CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
+SB3_CONFIG = ROOT / "configs" / "swimmer_cpg.yaml"
+EVAL_SEED = 10_000
+
+
+def in_loopback_namespace() -> bool:
+    """True if no network interface but loopback is up (as in a fresh ``unshare -n``)."""
+    import fcntl
+    import socket
+    import struct
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        for _, name in socket.if_nameindex():
+            request = struct.pack("16sH14s", name.encode()[:15], 0, b"")
+            flags = struct.unpack("16sH14s", fcntl.ioctl(sock, 0x8913, request))[1]
+            if name != "lo" and flags & 0x1:  # SIOCGIFFLAGS, IFF_UP
+                return False
+    return True
+
+
+def python(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True,
+                          text=True)  # fmt: skip
+    if done.returncode != 0:
+        raise SystemExit(f"rllib_learning.py: {' '.join(args[:2])} failed: {done.stderr[-2000:]}")
+    return done
+
+
+def machine() -> dict[str, Any]:
+    return {"cpus": os.cpu_count(), "python": platform.python_version(),
+            "load_1min": os.getloadavg()[0]}  # fmt: skip
+
+
+def learning(seeds: list[int], total: int) -> None:
+    import numpy as np
+
+    for seed in seeds:
+        run_dir = RUNS / f"rllib_swimmer_s{seed}"
+        if run_dir.exists():
+            import shutil
+
+            shutil.rmtree(run_dir)
+        start = time.perf_counter()
+        done = python(str(ROOT / "train.py"), str(CONFIG), "--seed", str(seed), "--run-dir",
+                      str(run_dir), "--total-timesteps", str(total), "--no-progress")  # fmt: skip
+        wall = time.perf_counter() - start
+        out = run_dir / "final.json"
+        python("-m", "agents.evaluate", str(run_dir), "--episodes", "10", "--seed",
+               str(EVAL_SEED), "--json", str(out))  # fmt: skip
+        final = json.loads(out.read_text())
+        log = np.load(run_dir / "eval" / "evaluations.npz")
+        record = {
+            "config": CONFIG.name,
+            "seed": seed,
+            "total_timesteps": total,
+            "summary": done.stdout.strip().splitlines()[-1],
+            "wall_time_s": round(wall, 1),
+            "curve": [
+                {"timesteps": int(t), "mean_return": float(np.mean(r))}
+                for t, r in zip(log["timesteps"], log["results"], strict=True)
+            ],
+            "final_mean_return": final["mean_return"],
+            "final_std_return": final["std_return"],
+            "machine": machine(),
+        }
+        path = RESULTS / f"rllib_swimmer_s{seed}.jsonl"
+        with path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+        print(f"seed {seed}: final {final['mean_return']:.1f}, {wall:.0f} s", flush=True)
+
+
+def throughput(runners: list[int], steps: int) -> None:
+    path = RESULTS / "rllib_throughput.jsonl"
+    jobs: list[tuple[str, list[str]]] = [
+        (f"rllib_{k}runners", [str(CONFIG), "--num-env-runners", str(k), "--envs-per-runner", "2"])
+        for k in runners  # fmt: skip
+    ] + [("sb3", [str(SB3_CONFIG)])]
+    for name, args in jobs:
+        run_dir = RUNS / f"throughput_{name}"
+        if run_dir.exists():
+            import shutil
+
+            shutil.rmtree(run_dir)
+        start = time.perf_counter()
+        done = python(
+            str(ROOT / "train.py"),
+            *args,
+            "--run-dir",
+            str(run_dir),
+            "--total-timesteps",
+            str(steps),
+            "--no-progress",
+            "--set",
+            f"eval.freq={10 * steps}",
+            "--set",
+            f"checkpoint_freq={10 * steps}",
+        )
+        # fmt: skip
+        wall = time.perf_counter() - start
+        summary = done.stdout.strip().splitlines()[-1]
+        trained = int(summary.split("done: ", 1)[1].split(" steps", 1)[0])
+        train_s = float(summary.split(" in ", 1)[1].split(" s,", 1)[0])
+        record = {
+            "job": name,
+            "steps": trained,
+            "process_wall_s": round(wall, 1),
+            "train_wall_s": train_s,
+            "steps_per_s": round(trained / max(train_s, 1e-9), 1),
+            "steps_per_s_incl_startup": round(trained / wall, 1),
+            "machine": machine(),
+        }
+        with path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+        print(json.dumps(record), flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    parser.add_argument("--learning", action="store_true")
+    parser.add_argument("--throughput", action="store_true")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--total-timesteps", type=int, default=300_000)
+    parser.add_argument("--runners", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--steps", type=int, default=40_000)
+    args = parser.parse_args(argv)
+    if not in_loopback_namespace():
+        hint = "run inside unshare -n sh -c 'ip link set lo up; ...'"
+        print(f"rllib_learning.py: error: {hint} (it starts Ray: loopback only)", file=sys.stderr)
+        return 2
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    if args.learning:
+        learning(args.seeds, args.total_timesteps)
+    if args.throughput:
+        throughput(args.runners, args.steps)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
