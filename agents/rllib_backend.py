@@ -183,7 +183,14 @@ def connect(address: str | None, num_cpus: int) -> bool:
     with at least ``num_cpus`` CPUs. Returns whether a local instance was started (the
     caller shuts it down)."""
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    # Ray's C++ core logs warnings such as the outside address it cannot find in a
+    # loopback-only namespace on stderr, through the progress bar; errors still show
+    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")
+    import logging
+
     import ray
+
+    logging.getLogger("ray.rllib").setLevel(logging.ERROR)
 
     address = address or os.environ.get("RAY_ADDRESS") or None
     if address is not None and address != "auto" and not address.startswith("ray://"):

@@ -251,6 +251,28 @@ def test_a_killed_env_runner_is_replaced_and_the_run_goes_on(cluster, tmp_path):
     no_partial_checkpoints(run_dir)
 
 
+def test_ctrl_c_saves_a_complete_checkpoint(cluster, tmp_path):
+    run_dir = tmp_path / "interrupted"
+    cmd = [sys.executable, str(ROOT / "train.py"), str(CONFIG), "--run-dir", str(run_dir),
+           "--ray-address", cluster.address, "--num-env-runners", "1",
+           "--total-timesteps", "100000", *TINY]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)  # fmt: skip
+    deadline = time.time() + 180
+    while not (run_dir / "eval" / "evaluations.npz").is_file() and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert stdout.strip().splitlines()[-1].startswith("interrupted, saved: ")
+    steps = int(stdout.split("interrupted, saved: ", 1)[1].split(" steps", 1)[0])
+    state = json.loads((run_dir / "checkpoint" / "run_state.json").read_text())
+    assert state["timesteps"] == steps >= 1000
+    no_partial_checkpoints(run_dir)
+
+
 def test_a_client_without_the_token_is_refused(cluster, tmp_path):
     home = tmp_path / "home"
     home.mkdir()
