@@ -6,16 +6,19 @@ Run it inside a loopback-only network namespace (it starts Ray; it refuses other
     unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --learning
         [--seeds 0 1 2] [--total-timesteps 300000]'
     unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --throughput
-        [--runners 1 2] [--steps 40000]'
+        [--runners 1 2] [--iterations 8] [--repeats 2]'
 
 ``--learning`` trains ``configs/swimmer_cpg_rllib.yaml`` per seed through ``train.py`` (a
 local Ray instance), keeps the evaluation log of the run (5 episodes every 20k steps) and
 evaluates the final checkpoint fresh with ``agents.evaluate`` (deterministic, 10 episodes,
-seeds 10000 to 10009): one JSON line per seed in ``benchmarks/results/rllib_swimmer_s<seed>.jsonl``.
-``--throughput`` trains the same config with each number of env runners (2 envs each) and SB3's
-``configs/swimmer_cpg.yaml`` for the same steps, one after the other on the same machine; env
-steps per second over the whole run and over the iterations after the first: one JSON line
-per measurement in ``benchmarks/results/rllib_throughput.jsonl``.
+seeds 10000 to 10009): one JSON line per seed in
+``benchmarks/results/rllib_swimmer_s<seed>.jsonl``.
+
+``--throughput`` times RLlib PPO of the same config with each number of env runners (2 envs
+each; a warm-up iteration, then ``--iterations`` timed ones of 4096 steps) and SB3's
+``configs/swimmer_cpg.yaml`` (4 envs, through ``train.py``) for the same steps, one after the
+other on the same machine, ``--repeats`` rounds: one JSON line per measurement in
+``benchmarks/results/rllib_throughput.jsonl``.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ RUNS = RESULTS / "runs"
 CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
 SB3_CONFIG = ROOT / "configs" / "swimmer_cpg.yaml"
 EVAL_SEED = 10_000
+sys.path.insert(0, str(ROOT))
 
 
 def in_loopback_namespace() -> bool:
@@ -105,49 +109,67 @@ def learning(seeds: list[int], total: int) -> None:
         print(f"seed {seed}: final {final['mean_return']:.1f}, {wall:.0f} s", flush=True)
 
 
-def throughput(runners: list[int], steps: int) -> None:
-    path = RESULTS / "rllib_throughput.jsonl"
-    jobs: list[tuple[str, list[str]]] = [
-        (f"rllib_{k}runners", [str(CONFIG), "--num-env-runners", str(k), "--envs-per-runner", "2"])
-        for k in runners  # fmt: skip
-    ] + [("sb3", [str(SB3_CONFIG)])]
-    for name, args in jobs:
-        run_dir = RUNS / f"throughput_{name}"
-        if run_dir.exists():
-            import shutil
+def rllib_throughput(runners: int, envs: int, iterations: int) -> dict[str, Any]:
+    """RLlib PPO of the Swimmer config with ``runners`` env runners on a local Ray instance:
+    env steps per second over ``iterations`` iterations after a warm-up one."""
+    import ray
 
-            shutil.rmtree(run_dir)
-        start = time.perf_counter()
-        done = python(
-            str(ROOT / "train.py"),
-            *args,
-            "--run-dir",
-            str(run_dir),
-            "--total-timesteps",
-            str(steps),
-            "--no-progress",
-            "--set",
-            f"eval.freq={10 * steps}",
-            "--set",
-            f"checkpoint_freq={10 * steps}",
-        )
-        # fmt: skip
-        wall = time.perf_counter() - start
-        summary = done.stdout.strip().splitlines()[-1]
-        trained = int(summary.split("done: ", 1)[1].split(" steps", 1)[0])
-        train_s = float(summary.split(" in ", 1)[1].split(" s,", 1)[0])
-        record = {
-            "job": name,
-            "steps": trained,
-            "process_wall_s": round(wall, 1),
-            "train_wall_s": train_s,
-            "steps_per_s": round(trained / max(train_s, 1e-9), 1),
-            "steps_per_s_incl_startup": round(trained / wall, 1),
-            "machine": machine(),
-        }
-        with path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
-        print(json.dumps(record), flush=True)
+    from agents.config import apply_overrides, load_config
+    from agents.rllib_backend import connect, ppo_config
+
+    config = load_config(CONFIG)
+    apply_overrides(config, [f"rllib.num_env_runners={runners}",
+                             f"rllib.num_envs_per_env_runner={envs}"])  # fmt: skip
+    connect(None, num_cpus=runners)
+    algo = ppo_config(config).build_algo()
+    try:
+        algo.train()  # warm-up: actor start, first weights, first resets
+        steps, wall = 0, 0.0
+        for _ in range(iterations):
+            start = time.perf_counter()
+            result = algo.train()
+            wall += time.perf_counter() - start
+            steps += int(result["env_runners"]["num_env_steps_sampled"])
+    finally:
+        algo.stop()
+        ray.shutdown()
+    return {
+        "job": f"rllib_{runners}runners_x{envs}envs",
+        "steps": steps,
+        "train_wall_s": round(wall, 2),
+        "steps_per_s": round(steps / wall, 1),
+        "batch": config["rllib"]["train_batch_size_per_learner"],
+    }
+
+
+def sb3_throughput(steps: int) -> dict[str, Any]:
+    """SB3 PPO of configs/swimmer_cpg.yaml (4 envs) through train.py: its training time."""
+    run_dir = RUNS / "throughput_sb3"
+    if run_dir.exists():
+        import shutil
+
+        shutil.rmtree(run_dir)
+    done = python(str(ROOT / "train.py"), str(SB3_CONFIG), "--run-dir", str(run_dir),
+                  "--total-timesteps", str(steps), "--no-progress", "--set",
+                  f"eval.freq={10 * steps}", "--set", f"checkpoint_freq={10 * steps}")  # fmt: skip
+    summary = done.stdout.strip().splitlines()[-1]
+    trained = int(summary.split("done: ", 1)[1].split(" steps", 1)[0])
+    wall = float(summary.split(" in ", 1)[1].split(" s,", 1)[0])
+    return {"job": "sb3_4envs", "steps": trained, "train_wall_s": wall,
+            "steps_per_s": round(trained / wall, 1)}  # fmt: skip
+
+
+def throughput(runners: list[int], iterations: int, repeats: int) -> None:
+    """Alternating RLlib (each number of runners) and SB3, ``repeats`` rounds."""
+    path = RESULTS / "rllib_throughput.jsonl"
+    for round_ in range(repeats):
+        records = [rllib_throughput(k, 2, iterations) for k in runners]
+        records.append(sb3_throughput(records[0]["steps"]))
+        for record in records:
+            record.update(round=round_, machine=machine())
+            with path.open("a") as f:
+                f.write(json.dumps(record) + "\n")
+            print(json.dumps(record), flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -157,7 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--total-timesteps", type=int, default=300_000)
     parser.add_argument("--runners", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--steps", type=int, default=40_000)
+    parser.add_argument("--iterations", type=int, default=8, help="timed, after a warm-up")
+    parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args(argv)
     if not in_loopback_namespace():
         hint = "run inside unshare -n sh -c 'ip link set lo up; ...'"
@@ -167,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.learning:
         learning(args.seeds, args.total_timesteps)
     if args.throughput:
-        throughput(args.runners, args.steps)
+        throughput(args.runners, args.iterations, args.repeats)
     return 0
 
 

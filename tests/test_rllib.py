@@ -185,6 +185,27 @@ def test_reloaded_agent_normalises_observations_as_in_training(cluster_run):
     assert not np.allclose(agent.act(obs), np.clip(raw["action_dist_inputs"][:, :n].numpy(), -1, 1))
 
 
+def test_a_crash_while_saving_leaves_the_last_complete_checkpoint(cluster_run, tmp_path):
+    from agents.build import load_agent
+    from agents.rllib_backend import complete_checkpoint
+
+    run_dir = tmp_path / "crashed"
+    shutil.copytree(cluster_run[0], run_dir)
+    # killed between the two renames: the complete one moved aside, the new one half-written
+    (run_dir / "checkpoint").rename(run_dir / ".checkpoint.old")
+    (run_dir / "checkpoint").mkdir()
+    (run_dir / "checkpoint" / "algorithm_state.pkl").write_bytes(b"")
+    shutil.copytree(run_dir / "best_checkpoint", run_dir / ".checkpoint.tmp")
+    assert complete_checkpoint(run_dir / "checkpoint") == run_dir / "checkpoint"
+    state = json.loads((run_dir / "checkpoint" / "run_state.json").read_text())
+    assert state["timesteps"] == 3000 and not (run_dir / ".checkpoint.old").exists()
+    assert load_agent(run_dir).act(np.zeros(20, dtype=np.float32)).shape == (4,)
+    # a checkpoint without its run_state.json is not taken for a complete one
+    (run_dir / "best_checkpoint" / "run_state.json").unlink()
+    with pytest.raises(ValueError, match="no complete best_checkpoint/ in"):
+        load_agent(run_dir, best=True)
+
+
 def test_resume_on_a_local_instance_continues_the_run(cluster_run, tmp_path):
     run_dir = tmp_path / "resumed"
     shutil.copytree(cluster_run[0], run_dir)
