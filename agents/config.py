@@ -264,6 +264,12 @@ def _check_rllib(config: dict[str, Any]) -> None:
     from agents.rllib_backend import check_rllib, require_ray
 
     require_ray()
+    if config["backend"] == "rllib" and config["ppo"] and not config["rllib"]:
+        raise ConfigError(
+            "backend rllib takes its PPO settings from an rllib section (RLlib's names), and "
+            "this config has only a ppo section (SB3's); use a config with an rllib section, "
+            "such as configs/swimmer_cpg_rllib.yaml"
+        )
     check_rllib(config["rllib"])
 
 

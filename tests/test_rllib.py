@@ -326,6 +326,10 @@ BAD = [
         "unknown config key 'rllib.learning_rate'; valid keys (PPOConfig): ",
     ),
     (lambda p: [str(CONFIG), "--set", "rllib.lambda=0.9"], "unknown config key 'rllib.lambda'"),
+    (
+        lambda p: [str(ROOT / "configs" / "swimmer_cpg.yaml"), "--set", "backend=rllib"],
+        "backend rllib takes its PPO settings from an rllib section",
+    ),
     (lambda p: [str(CONFIG), "--set", "rllib.lr=fast"], "rllib.lr must be a number, got 'fast'"),
     (
         lambda p: [str(CONFIG), "--ray-address", "127.0.0.1:9"],
