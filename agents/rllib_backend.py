@@ -108,9 +108,9 @@ def check_rllib(section: dict[str, Any]) -> None:
                 section[key] = _number(f"rllib.{key}", value, type(default))
     if not isinstance(section.get("model_config", {}), dict):
         raise ConfigError(f"rllib.model_config must be a mapping, got {section['model_config']!r}")
-    for key in ("num_env_runners", "num_envs_per_env_runner"):
-        if key in section and section[key] < (0 if key == "num_env_runners" else 1):
-            raise ConfigError(f"rllib.{key} must be >= {int(key != 'num_env_runners')}")
+    for key, least in (("num_env_runners", 0), ("num_envs_per_env_runner", 1)):
+        if key in section and section[key] < least:
+            raise ConfigError(f"rllib.{key} must be >= {least}, got {section[key]}")
 
 
 # ------------------------------------------------------------------------------ the env
@@ -128,7 +128,9 @@ def make_env(env_config: dict[str, Any]) -> Any:
     return gym.make(env_config["env_id"].split(":", 1)[-1], **kwargs)
 
 
-def observation_filter(env: Any = None, spaces: Any = None, device: Any = None, *, clip: float):
+def observation_filter(
+    env: Any = None, spaces: Any = None, device: Any = None, *, clip: float
+) -> Any:
     """The env-to-module connector that normalises observations (RLlib's MeanStdFilter)."""
     from ray.rllib.connectors.env_to_module import MeanStdFilter
 
