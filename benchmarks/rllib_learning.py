@@ -6,7 +6,7 @@ Run it inside a loopback-only network namespace (it starts Ray; it refuses other
     unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --learning
         [--seeds 0 1 2] [--total-timesteps 300000]'
     unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --throughput
-        [--runners 1 2] [--iterations 8] [--repeats 2]'
+        [--runners 1 2] [--envs 2] [--iterations 8] [--repeats 2]'
 
 ``--learning`` trains ``configs/swimmer_cpg_rllib.yaml`` per seed through ``train.py`` (a
 local Ray instance), keeps the evaluation log of the run (5 episodes every 20k steps) and
@@ -14,7 +14,7 @@ evaluates the final checkpoint fresh with ``agents.evaluate`` (deterministic, 10
 seeds 10000 to 10009): one JSON line per seed in
 ``benchmarks/results/rllib_swimmer_s<seed>.jsonl``.
 
-``--throughput`` times RLlib PPO of the same config with each number of env runners (2 envs
+``--throughput`` times RLlib PPO of the same config with each number of env runners (``--envs``
 each; a warm-up iteration, then ``--iterations`` timed ones of 4096 steps) and SB3's
 ``configs/swimmer_cpg.yaml`` (4 envs, through ``train.py``) for the same steps, one after the
 other on the same machine, ``--repeats`` rounds: one JSON line per measurement in
@@ -40,6 +40,9 @@ CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
 SB3_CONFIG = ROOT / "configs" / "swimmer_cpg.yaml"
 EVAL_SEED = 10_000
 sys.path.insert(0, str(ROOT))
+# One torch thread per process, as for train.py below: on 2 cores, the learner's extra threads
+# and the env runners otherwise take the CPUs from each other (steps/s fall by half or more).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def in_loopback_namespace() -> bool:
@@ -67,8 +70,12 @@ def python(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 
 def machine() -> dict[str, Any]:
-    return {"cpus": os.cpu_count(), "python": platform.python_version(),
-            "load_1min": os.getloadavg()[0]}  # fmt: skip
+    return {
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "load_1min": os.getloadavg()[0],
+        "omp_num_threads": os.environ["OMP_NUM_THREADS"],
+    }
 
 
 def learning(seeds: list[int], total: int) -> None:
@@ -111,7 +118,8 @@ def learning(seeds: list[int], total: int) -> None:
 
 def rllib_throughput(runners: int, envs: int, iterations: int) -> dict[str, Any]:
     """RLlib PPO of the Swimmer config with ``runners`` env runners on a local Ray instance:
-    env steps per second over ``iterations`` iterations after a warm-up one."""
+    env steps per second over ``iterations`` iterations after a warm-up one, and the time the
+    runners take to sample one iteration's steps alone."""
     import ray
 
     from agents.config import apply_overrides, load_config
@@ -130,6 +138,15 @@ def rllib_throughput(runners: int, envs: int, iterations: int) -> dict[str, Any]
             result = algo.train()
             wall += time.perf_counter() - start
             steps += int(result["env_runners"]["num_env_steps_sampled"])
+        # sampling alone, the same steps split over the runners: the rest of an iteration is
+        # the learner's update and RLlib's bookkeeping (weights, filter states, metrics)
+        share = config["rllib"]["train_batch_size_per_learner"] // max(runners, 1)
+        start = time.perf_counter()
+        for _ in range(iterations):
+            algo.env_runner_group.foreach_env_runner(
+                lambda runner: runner.sample(num_timesteps=share), local_env_runner=False
+            )
+        sample_s = (time.perf_counter() - start) / iterations
     finally:
         algo.stop()
         ray.shutdown()
@@ -139,6 +156,8 @@ def rllib_throughput(runners: int, envs: int, iterations: int) -> dict[str, Any]
         "train_wall_s": round(wall, 2),
         "steps_per_s": round(steps / wall, 1),
         "batch": config["rllib"]["train_batch_size_per_learner"],
+        "iteration_s": round(wall / iterations, 3),
+        "sample_only_s": round(sample_s, 3),
     }
 
 
@@ -159,11 +178,11 @@ def sb3_throughput(steps: int) -> dict[str, Any]:
             "steps_per_s": round(trained / wall, 1)}  # fmt: skip
 
 
-def throughput(runners: list[int], iterations: int, repeats: int) -> None:
+def throughput(runners: list[int], envs: int, iterations: int, repeats: int) -> None:
     """Alternating RLlib (each number of runners) and SB3, ``repeats`` rounds."""
     path = RESULTS / "rllib_throughput.jsonl"
     for round_ in range(repeats):
-        records = [rllib_throughput(k, 2, iterations) for k in runners]
+        records = [rllib_throughput(k, envs, iterations) for k in runners]
         records.append(sb3_throughput(records[0]["steps"]))
         for record in records:
             record.update(round=round_, machine=machine())
@@ -179,6 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--total-timesteps", type=int, default=300_000)
     parser.add_argument("--runners", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--envs", type=int, default=2, help="envs per env runner")
     parser.add_argument("--iterations", type=int, default=8, help="timed, after a warm-up")
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args(argv)
@@ -190,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.learning:
         learning(args.seeds, args.total_timesteps)
     if args.throughput:
-        throughput(args.runners, args.iterations, args.repeats)
+        throughput(args.runners, args.envs, args.iterations, args.repeats)
     return 0
 
 
