@@ -39,7 +39,7 @@ def default_config() -> dict[str, Any]:
         "env_id": "cpg_env/Swimmer-v0",
         "env_kwargs": {},
         "n_envs": 4,
-        "vec_env": "dummy",  # dummy | subproc
+        "vec_env": "dummy",  # dummy | subproc | batched (native vector env, cpg_env.vector)
         "normalize": True,  # VecNormalize; its gamma is PPO's
         "normalize_kwargs": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
         "total_timesteps": 200_000,
@@ -84,7 +84,7 @@ def section_keys(section: str) -> tuple[str, ...] | None:
 
 CHOICES = {
     "backend": ("sb3", "rllib"),
-    "vec_env": ("dummy", "subproc"),
+    "vec_env": ("dummy", "subproc", "batched"),
     "device": ("cpu", "cuda", "auto"),
 }
 
