@@ -85,10 +85,46 @@ def variant_config(robot: str, variant: str, seed: int, total: int) -> dict[str,
     )
 
 
+# The config keys a run's learning depends on. Seed, budget, device, evaluation and checkpoint
+# cadence, and the vector env (native and Gymnasium's step identically) are left out, so that
+# a new config key with a default does not make every result stale.
+LEARNING_KEYS = ("env_id", "env_kwargs", "n_envs", "normalize", "normalize_kwargs", "ppo")
+
+
 def config_sha(config: dict[str, Any]) -> str:
-    """A short hash of what a run learns from: the config without seed, budget and device."""
-    keep = {k: v for k, v in config.items() if k not in ("seed", "total_timesteps", "device")}
+    """A short hash of what a run learns from (:data:`LEARNING_KEYS`, and the RLlib settings
+    when the backend is not SB3)."""
+    keep = {k: config[k] for k in LEARNING_KEYS}
+    if config.get("backend", "sb3") != "sb3":
+        keep.update(backend=config["backend"], rllib=config.get("rllib"))
     return hashlib.sha1(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def restamp(out: Path) -> None:
+    """Stamp every result line with the current config of its variant.
+
+    Only for when the hash's definition changed and the configs did not: it declares every
+    existing line a result of the config as it is now.
+    """
+    for path in [*sorted(out.glob("*_s*.jsonl")), *sorted((out / "tuning").glob("*_s*.jsonl"))]:
+        records = read_results(path)
+        if not all(r.get("robot") in ROBOT_KEYS and r.get("variant") for r in records):
+            continue  # not a result file of this benchmark (e.g. benchmarks/rllib_learning.py)
+        for r in records:
+            r["config_sha"] = config_sha(variant_config(r["robot"], r["variant"], 0, 1))
+        path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    log = read_results(out / "tuning.jsonl")
+    for r in log:
+        if r.get("config_sha") is not None:  # earlier sessions' trials have none
+            r["config_sha"] = config_sha(variant_config(r["robot"], r["variant"], 0, 1))
+    (out / "tuning.jsonl").write_text("".join(json.dumps(r) + "\n" for r in log))
+    for path in [*sorted(out.glob("final/*.json")), *sorted(out.glob("tuning/final/*.json"))]:
+        data = json.loads(path.read_text())
+        robot, _, rest = path.stem.partition("_")
+        variant = rest.rsplit("__s", 1)[0]
+        if robot in ROBOT_KEYS and "__s" in rest:
+            data["config_sha"] = config_sha(variant_config(robot, variant, 0, 1))
+            path.write_text(json.dumps(data, indent=1))
 
 
 # ---------------------------------------------------------------------------- results files
@@ -273,6 +309,9 @@ def main() -> None:
     parser.add_argument("--tune", action="store_true", help="tuning trials (seed 100, 200k)")
     parser.add_argument("--report", action="store_true", help="only write docs from results")
     parser.add_argument(
+        "--restamp", action="store_true", help="stamp all results with the current configs"
+    )
+    parser.add_argument(
         "--final", action="store_true", help="evaluate every run's final model, then report"
     )
     parser.add_argument(
@@ -290,6 +329,8 @@ def main() -> None:
             if "__stale_" not in run_dir.name:
                 write_final(run_dir, args.out, args.episodes)
         write_report(args.out)
+    elif args.restamp:
+        restamp(args.out)
     elif args.report:
         sync_tuning_log(args.out)
         write_report(args.out)

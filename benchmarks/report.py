@@ -157,7 +157,7 @@ def robot_section(out: Path, robot: str, targets: list[str]) -> tuple[list[str],
         targets.append(
             f"- {spec.raw_env_id} at 1M >= {PUBLISHED_RAW_1M[robot]:.0f} (published raw PPO): "
             f"**{'met' if ok else 'missed'}**, mean {raw_mean:.1f} over "
-            f"{len(curves['raw'][raw_last])} seeds."
+            f"{len(curves['raw'][raw_last])} seed(s)."
         )
     else:
         targets.append(
