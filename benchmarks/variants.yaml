@@ -37,6 +37,9 @@ halfcheetah:
   raw_lr3e4_2048: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=2048, ppo.n_epochs=10, ppo.gamma=0.99, ppo.gae_lambda=0.95]}
 
 ant:
+  # These six trials ran against the configs of their day: ant_raw.yaml was then RL Zoo's Ant
+  # PPO (normalised SB3 defaults); raw_logstd_m1_lr1e4 won and is now ant_raw.yaml itself, so
+  # the raw variants below no longer resolve to what was tried (tuning.jsonl keeps what was).
   raw_base: {arm: raw}
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
   raw_logstd_m1_lr1e4: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
