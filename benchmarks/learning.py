@@ -101,24 +101,20 @@ def config_sha(config: dict[str, Any]) -> str:
 
 
 def restamp(out: Path) -> None:
-    """Stamp every result line with the current config of its variant.
+    """Stamp every benchmark result line with the current config of its variant.
 
     Only for when the hash's definition changed and the configs did not: it declares every
-    existing line a result of the config as it is now.
+    existing line a result of the config as it is now. Tuning trials are history (their
+    variants may have been defined against an older base config) and are left as they are.
     """
-    for path in [*sorted(out.glob("*_s*.jsonl")), *sorted((out / "tuning").glob("*_s*.jsonl"))]:
+    for path in sorted(out.glob("*_s*.jsonl")):
         records = read_results(path)
         if not all(r.get("robot") in ROBOT_KEYS and r.get("variant") for r in records):
             continue  # not a result file of this benchmark (e.g. benchmarks/rllib_learning.py)
         for r in records:
             r["config_sha"] = config_sha(variant_config(r["robot"], r["variant"], 0, 1))
         path.write_text("".join(json.dumps(r) + "\n" for r in records))
-    log = read_results(out / "tuning.jsonl")
-    for r in log:
-        if r.get("config_sha") is not None:  # earlier sessions' trials have none
-            r["config_sha"] = config_sha(variant_config(r["robot"], r["variant"], 0, 1))
-    (out / "tuning.jsonl").write_text("".join(json.dumps(r) + "\n" for r in log))
-    for path in [*sorted(out.glob("final/*.json")), *sorted(out.glob("tuning/final/*.json"))]:
+    for path in sorted(out.glob("final/*.json")):
         data = json.loads(path.read_text())
         robot, _, rest = path.stem.partition("_")
         variant = rest.rsplit("__s", 1)[0]

@@ -323,9 +323,10 @@ def ablation_section(out: Path) -> list[str]:
             if any(f"| {step:,} |" in r for r in rows):
                 rows.append(f"| cpg (the config) | {step:,} | {_cell(by_seed)} |")
         lines += [
-            f"### Ablations: {ROBOT_KEYS[robot].env_id}",
+            f"### Variants on the benchmark seeds: {ROBOT_KEYS[robot].env_id}",
             "",
-            "Each variant changes the CPG config as `benchmarks/variants.yaml` says.",
+            "Each variant changes its arm's config as `benchmarks/variants.yaml` says "
+            "(`cpg_*` the CPG arm's, `raw_*` the raw arm's).",
             "",
             "| variant | steps | IQM [95% CI] |",
             "| --- | ---: | ---: |",

@@ -41,6 +41,9 @@ ant:
   # PPO (normalised SB3 defaults); raw_logstd_m1_lr1e4 won and is now ant_raw.yaml itself, so
   # the raw variants below no longer resolve to what was tried (tuning.jsonl keeps what was).
   raw_base: {arm: raw}
+  # RL Zoo's Ant PPO written out (SB3's defaults), the raw arm's config until those trials:
+  # its benchmark results (seeds 0-2, up to 1M) are kept under this name.
+  raw_rlzoo: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
   raw_logstd_m1_lr1e4: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
   cpg_base: {arm: cpg}
