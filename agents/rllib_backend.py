@@ -60,6 +60,21 @@ class RunError(RuntimeError):
     """Training could not go on (the cluster lost what it needs); one readable line."""
 
 
+def in_loopback_namespace() -> bool:
+    """True if no network interface but loopback is up (as in a fresh ``unshare -n``): where
+    the tests and benchmarks that start Ray must run."""
+    import fcntl
+    import struct
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        for _, name in socket.if_nameindex():
+            request = struct.pack("16sH14s", name.encode()[:15], 0, b"")
+            flags = struct.unpack("16sH14s", fcntl.ioctl(sock, 0x8913, request))[1]
+            if name != "lo" and flags & 0x1:  # SIOCGIFFLAGS, IFF_UP
+                return False
+    return True
+
+
 def require_ray() -> None:
     """ConfigError unless Ray RLlib can be imported here."""
     try:

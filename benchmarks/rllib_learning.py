@@ -45,21 +45,6 @@ sys.path.insert(0, str(ROOT))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def in_loopback_namespace() -> bool:
-    """True if no network interface but loopback is up (as in a fresh ``unshare -n``)."""
-    import fcntl
-    import socket
-    import struct
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        for _, name in socket.if_nameindex():
-            request = struct.pack("16sH14s", name.encode()[:15], 0, b"")
-            flags = struct.unpack("16sH14s", fcntl.ioctl(sock, 0x8913, request))[1]
-            if name != "lo" and flags & 0x1:  # SIOCGIFFLAGS, IFF_UP
-                return False
-    return True
-
-
 def python(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True,
@@ -202,6 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=8, help="timed, after a warm-up")
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args(argv)
+    from agents.rllib_backend import in_loopback_namespace
+
     if not in_loopback_namespace():
         hint = "run inside unshare -n sh -c 'ip link set lo up; ...'"
         print(f"rllib_learning.py: error: {hint} (it starts Ray: loopback only)", file=sys.stderr)

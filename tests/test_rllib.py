@@ -10,15 +10,12 @@ elsewhere they are skipped, as they are where Ray is not installed.
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import pickle
 import secrets
 import shutil
 import signal
-import socket
-import struct
 import subprocess
 import sys
 import time
@@ -30,6 +27,8 @@ import yaml
 
 pytest.importorskip("ray.rllib", reason="Ray RLlib is not installed (pip install -e '.[rllib]')")
 pytestmark = [pytest.mark.rllib, pytest.mark.slow]
+
+from agents.rllib_backend import in_loopback_namespace  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
@@ -44,18 +43,7 @@ TINY = [
 ]  # fmt: skip
 
 
-def loopback_only() -> bool:
-    """True if no network interface but loopback is up (as in a fresh ``unshare -n``)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        for _, name in socket.if_nameindex():
-            request = struct.pack("16sH14s", name.encode()[:15], 0, b"")
-            flags = struct.unpack("16sH14s", fcntl.ioctl(sock, 0x8913, request))[1]
-            if name != "lo" and flags & 0x1:  # SIOCGIFFLAGS, IFF_UP
-                return False
-    return True
-
-
-if not loopback_only():
+if not in_loopback_namespace():
     pytest.skip(
         "the RLlib tests start Ray; run them in a loopback-only network namespace: "
         "unshare -n sh -c 'ip link set lo up; python -m pytest -m rllib'",
