@@ -1,7 +1,7 @@
 """Env steps per second of the native vector envs against Gymnasium's sync vectorisation.
 
     python benchmarks/vector_step.py [--sizes 1 4 16 64] [--repeats 3] [--threads 1 2]
-        [--ppo-steps 20000]
+        [--ppo-steps 20000] [--ppo-set KEY=VALUE ...] [--skip-env]
 
 For every robot and batch size N, side by side in one process (alternating, best of the
 repeats, random actions drawn up front): (a) the CPG id as the native vector env
@@ -9,7 +9,8 @@ repeats, random actions drawn up front): (a) the CPG id as the native vector env
 CPG id under "sync", (d) the raw twin as the native vector env. Printed as steps/s (summed over
 envs) and the ratios a/b, a/c, a/d. Then: the native CPG env at N=16 by physics thread count,
 where one of its steps spends its time, and PPO training steps/s with ``vec_env: dummy`` and
-``batched`` on the same config (``--ppo-steps 0`` skips it).
+``batched`` on the same config (``--ppo-steps 0`` skips it; ``--ppo-set n_envs=16 ...`` changes
+both modes' settings alike; ``--skip-env`` runs only the PPO comparison).
 """
 
 from __future__ import annotations
@@ -93,19 +94,21 @@ def breakdown(env_id: str, n: int, steps: int) -> dict[str, float]:
     return out
 
 
-def ppo(config_path: str, steps: int) -> dict[str, float]:
+def ppo(config_path: str, steps: int, overrides: list[str]) -> dict[str, float]:
+    """PPO training steps/s with ``vec_env: dummy`` and ``batched``: best of two alternations."""
     from agents.build import make_model, make_training_env
     from agents.config import apply_overrides, load_config
 
-    out = {}
-    for mode in ("dummy", "batched"):
-        config = apply_overrides(load_config(config_path), [f"vec_env={mode}"])
-        venv = make_training_env(config)
-        model = make_model(config, venv)
-        start = time.perf_counter()
-        model.learn(steps)
-        out[mode] = model.num_timesteps / (time.perf_counter() - start)
-        venv.close()
+    out = {"dummy": 0.0, "batched": 0.0}
+    for _ in range(2):
+        for mode in out:
+            config = apply_overrides(load_config(config_path), [*overrides, f"vec_env={mode}"])
+            venv = make_training_env(config)
+            model = make_model(config, venv)
+            start = time.perf_counter()
+            model.learn(steps)
+            out[mode] = max(out[mode], model.num_timesteps / (time.perf_counter() - start))
+            venv.close()
     return out
 
 
@@ -117,8 +120,19 @@ def main() -> None:
     parser.add_argument("--threads", type=int, nargs="*", default=[1, 2])
     parser.add_argument("--ppo-steps", type=int, default=20000)
     parser.add_argument("--ids", nargs="*", default=list(cpg_env.ENV_IDS))
+    parser.add_argument(
+        "--ppo-set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides, both modes"
+    )
+    parser.add_argument("--skip-env", action="store_true", help="only the PPO comparison")
     args = parser.parse_args()
 
+    if not args.skip_env:
+        env_tables(args)
+    if args.ppo_steps:
+        ppo_table(args)
+
+
+def env_tables(args: argparse.Namespace) -> None:
     print(f"{'robot':<24}{'N':>4}{'a':>9}{'b':>9}{'c':>9}{'d':>9}{'a/b':>7}{'a/c':>7}{'a/d':>7}")
     for env_id in args.ids:
         for n in args.sizes:
@@ -137,17 +151,20 @@ def main() -> None:
     for env_id in args.ids:
         b = breakdown(env_id, 16, 250)
         print(f"{env_id:<24}" + "  ".join(f"{k} {v:.0f}" for k, v in b.items()), flush=True)
-    if args.ppo_steps:
-        print(f"\nPPO training steps/s, {args.ppo_steps} steps, configs/<robot>_cpg.yaml")
-        for key in ("swimmer", "halfcheetah"):
-            if ROBOTS[next(n for n in ROBOTS if ROBOTS[n].key == key)].env_id not in args.ids:
-                continue
-            r = ppo(f"configs/{key}_cpg.yaml", args.ppo_steps)
-            print(
-                f"{key:<24}dummy {r['dummy']:.0f}  batched {r['batched']:.0f}  "
-                f"ratio {r['batched'] / r['dummy']:.2f}",
-                flush=True,
-            )
+
+
+def ppo_table(args: argparse.Namespace) -> None:
+    extra = f", with {' '.join(args.ppo_set)}" if args.ppo_set else ""
+    print(f"\nPPO training steps/s, {args.ppo_steps} steps, configs/<robot>_cpg.yaml{extra}")
+    for robot in ROBOTS.values():
+        if robot.key not in ("swimmer", "halfcheetah") or robot.env_id not in args.ids:
+            continue
+        r = ppo(f"configs/{robot.key}_cpg.yaml", args.ppo_steps, args.ppo_set)
+        print(
+            f"{robot.key:<24}dummy {r['dummy']:.0f}  batched {r['batched']:.0f}  "
+            f"ratio {r['batched'] / r['dummy']:.2f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":
