@@ -24,6 +24,8 @@ halfcheetah:
   cpg_default_rates: {arm: cpg, set: [env_kwargs.mu=2.0, env_kwargs.a=10.0]}
   cpg_fast_rates: {arm: cpg, set: [env_kwargs.mu=10.0, env_kwargs.a=40.0]}
   cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
+  # A gait frequency range up to 8 Hz (the shipped config stops at 4 Hz).
+  cpg_freq_high: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 8.0}"]}
   # Position mode with the best PD gains of the open-loop search (1.6x the joint stiffness).
   cpg_position:
     arm: cpg
