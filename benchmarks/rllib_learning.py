@@ -4,15 +4,15 @@ it sample against the number of env runners, side by side with Stable-Baselines3
 Run it inside a loopback-only network namespace (it starts Ray; it refuses otherwise):
 
     unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --learning
-        [--seeds 0 1 2] [--total-timesteps 300000]'
+        [--robot swimmer|ant] [--seeds 0 1 2] [--total-timesteps 300000]'
     unshare -n sh -c 'ip link set lo up; python benchmarks/rllib_learning.py --throughput
         [--runners 1 2] [--envs 2] [--iterations 8] [--repeats 2]'
 
-``--learning`` trains ``configs/swimmer_cpg_rllib.yaml`` per seed through ``train.py`` (a
-local Ray instance), keeps the evaluation log of the run (5 episodes every 20k steps) and
-evaluates the final checkpoint fresh with ``agents.evaluate`` (deterministic, 10 episodes,
-seeds 10000 to 10009): one JSON line per seed in
-``benchmarks/results/rllib_swimmer_s<seed>.jsonl``.
+``--learning`` trains ``configs/<robot>_cpg_rllib.yaml`` per seed through ``train.py`` (a
+local Ray instance), keeps the evaluation log of the run (5 episodes every 20k steps on
+Swimmer, 50k on the Ant) and evaluates the final checkpoint fresh with ``agents.evaluate``
+(deterministic, 10 episodes, seeds 10000 to 10009): one JSON line per seed in
+``benchmarks/results/rllib_<robot>_s<seed>.jsonl``.
 
 ``--throughput`` times RLlib PPO of the same config with each number of env runners (``--envs``
 each; a warm-up iteration, then ``--iterations`` timed ones of 4096 steps) and SB3's
@@ -36,7 +36,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 RUNS = RESULTS / "runs"
-CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
+CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"  # the throughput runs
 SB3_CONFIG = ROOT / "configs" / "swimmer_cpg.yaml"
 EVAL_SEED = 10_000
 sys.path.insert(0, str(ROOT))
@@ -63,17 +63,18 @@ def machine() -> dict[str, Any]:
     }
 
 
-def learning(seeds: list[int], total: int) -> None:
+def learning(robot: str, seeds: list[int], total: int) -> None:
     import numpy as np
 
+    config = ROOT / "configs" / f"{robot}_cpg_rllib.yaml"
     for seed in seeds:
-        run_dir = RUNS / f"rllib_swimmer_s{seed}"
+        run_dir = RUNS / f"rllib_{robot}_s{seed}"
         if run_dir.exists():
             import shutil
 
             shutil.rmtree(run_dir)
         start = time.perf_counter()
-        done = python(str(ROOT / "train.py"), str(CONFIG), "--seed", str(seed), "--run-dir",
+        done = python(str(ROOT / "train.py"), str(config), "--seed", str(seed), "--run-dir",
                       str(run_dir), "--total-timesteps", str(total), "--no-progress")  # fmt: skip
         wall = time.perf_counter() - start
         out = run_dir / "final.json"
@@ -82,7 +83,7 @@ def learning(seeds: list[int], total: int) -> None:
         final = json.loads(out.read_text())
         log = np.load(run_dir / "eval" / "evaluations.npz")
         record = {
-            "config": CONFIG.name,
+            "config": config.name,
             "seed": seed,
             "total_timesteps": total,
             "summary": done.stdout.strip().splitlines()[-1],
@@ -95,7 +96,7 @@ def learning(seeds: list[int], total: int) -> None:
             "final_std_return": final["std_return"],
             "machine": machine(),
         }
-        path = RESULTS / f"rllib_swimmer_s{seed}.jsonl"
+        path = RESULTS / f"rllib_{robot}_s{seed}.jsonl"
         with path.open("a") as f:
             f.write(json.dumps(record) + "\n")
         print(f"seed {seed}: final {final['mean_return']:.1f}, {wall:.0f} s", flush=True)
@@ -180,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     parser.add_argument("--learning", action="store_true")
     parser.add_argument("--throughput", action="store_true")
+    parser.add_argument("--robot", choices=["swimmer", "ant"], default="swimmer")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--total-timesteps", type=int, default=300_000)
     parser.add_argument("--runners", type=int, nargs="+", default=[1, 2])
@@ -195,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     RESULTS.mkdir(parents=True, exist_ok=True)
     if args.learning:
-        learning(args.seeds, args.total_timesteps)
+        learning(args.robot, args.seeds, args.total_timesteps)
     if args.throughput:
         throughput(args.runners, args.envs, args.iterations, args.repeats)
     return 0

@@ -1,7 +1,7 @@
 # Ant-v5 under CPG control (position mode, trot phase pattern), trained by RLlib's PPO (new API
-# stack, Torch): SB3's PPO defaults of configs/ant_cpg.yaml under their RLlib names, with a
-# larger batch per iteration for more env runners, and observations normalised by RLlib's
-# MeanStdFilter.
+# stack, Torch): SB3's PPO defaults of configs/ant_cpg.yaml under their RLlib names (2 env
+# runners x 2 envs x 1024 steps per iteration, minibatches of 128 so that an iteration makes as
+# many updates per sample as SB3's 2048 / 64), observations normalised by RLlib's MeanStdFilter.
 backend: rllib
 env_id: cpg_env/Ant-v0
 env_kwargs:
@@ -13,8 +13,8 @@ checkpoint_freq: 200000
 rllib:
   num_env_runners: 2
   num_envs_per_env_runner: 2
-  train_batch_size_per_learner: 8192
-  minibatch_size: 256
+  train_batch_size_per_learner: 4096
+  minibatch_size: 128
   num_epochs: 10
   lr: 3.0e-4
   gamma: 0.99
