@@ -26,6 +26,11 @@ halfcheetah:
   cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
   # A gait frequency range up to 8 Hz (the shipped config stops at 4 Hz).
   cpg_freq_high: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 8.0}"]}
+  # And amplitudes up to twice the half control range: the actuator clips the sine into a
+  # near-square wave, the bang-bang shape the raw policies learn.
+  cpg_freq_high_amp2:
+    arm: cpg
+    set: ["env_kwargs.frequency={low: 1.0, high: 8.0}", "env_kwargs.amplitude={low: 0.0, high: 2.0}"]
   # Position mode with the best PD gains of the open-loop search (1.6x the joint stiffness).
   cpg_position:
     arm: cpg
@@ -37,6 +42,8 @@ halfcheetah:
   raw_base: {arm: raw}
   raw_lr1e4_logstd_m1: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-1]}
   raw_lr3e4_2048: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=2048, ppo.n_epochs=10, ppo.gamma=0.99, ppo.gae_lambda=0.95]}
+  raw_lr5e5: {arm: raw, set: [ppo.learning_rate=5.0e-5]}
+  raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
 
 ant:
   # These six trials ran against the configs of their day: ant_raw.yaml was then RL Zoo's Ant
