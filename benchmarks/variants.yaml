@@ -24,7 +24,10 @@ halfcheetah:
   cpg_default_rates: {arm: cpg, set: [env_kwargs.mu=2.0, env_kwargs.a=10.0]}
   cpg_fast_rates: {arm: cpg, set: [env_kwargs.mu=10.0, env_kwargs.a=40.0]}
   cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
-  # A gait frequency range up to 8 Hz (the shipped config stops at 4 Hz).
+  # The CPG arm's config until the frequency trials: gait frequency 1 to 4 Hz. Its benchmark
+  # results (seeds 0-2 to 200k, seed 0 to 1M) are kept under this name.
+  cpg_freq4: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 4.0}"]}
+  # A gait frequency range up to 8 Hz (then 1 to 4 Hz; since the frequency trials, the config).
   cpg_freq_high: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 8.0}"]}
   # And amplitudes up to twice the half control range: the actuator clips the sine into a
   # near-square wave, the bang-bang shape the raw policies learn.

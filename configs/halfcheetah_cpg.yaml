@@ -1,12 +1,13 @@
 # HalfCheetah-v5 under CPG control (torque mode). PPO as RL Zoo's HalfCheetah set for the raw
 # twin, but a 5x larger learning rate and a larger initial action noise; faster CPG rates and a
-# higher frequency range. With the raw twin's PPO settings unchanged, CPG-PPO stayed near its
-# starting gait (1088 at 200k, docs/benchmarks.md).
+# gait frequency of 1 to 8 Hz. With the raw twin's PPO settings unchanged, CPG-PPO stayed near
+# its starting gait (1088 at 200k); with frequencies up to 4 Hz it learned slower and its
+# policies pinned the frequency at 4 Hz (docs/benchmarks.md).
 env_id: cpg_env/HalfCheetah-v0
 env_kwargs:
   mu: 5.0
   a: 20.0
-  frequency: {low: 1.0, high: 4.0}
+  frequency: {low: 1.0, high: 8.0}
 n_envs: 1
 normalize: true
 total_timesteps: 1000000
