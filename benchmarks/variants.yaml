@@ -41,8 +41,13 @@ halfcheetah:
       - env_kwargs.mode=position
       - "env_kwargs.kp=[388, 291, 194, 291, 194, 97]"
       - "env_kwargs.kd=[38.8, 29.1, 19.4, 29.1, 19.4, 9.7]"
-  # Tuning trials of the raw arm.
+  # Tuning trials of the raw arm. They ran against RL Zoo's HalfCheetah PPO, the raw config of
+  # their day; raw_lr1e4_logstd_m1 won and is now halfcheetah_raw.yaml itself, so these no
+  # longer resolve to what was tried (tuning.jsonl keeps what was).
   raw_base: {arm: raw}
+  # RL Zoo's HalfCheetah PPO, the raw arm's config until those trials: its benchmark results
+  # (seeds 0-2 to 200k, seed 0 to 1M) are kept under this name.
+  raw_rlzoo: {arm: raw, set: [ppo.learning_rate=2.0633e-5, ppo.policy_kwargs.log_std_init=-2]}
   raw_lr1e4_logstd_m1: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-1]}
   raw_lr3e4_2048: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=2048, ppo.n_epochs=10, ppo.gamma=0.99, ppo.gae_lambda=0.95]}
   raw_lr5e5: {arm: raw, set: [ppo.learning_rate=5.0e-5]}
