@@ -41,6 +41,11 @@ halfcheetah:
       - env_kwargs.mode=position
       - "env_kwargs.kp=[388, 291, 194, 291, 194, 97]"
       - "env_kwargs.kd=[38.8, 29.1, 19.4, 29.1, 19.4, 9.7]"
+  # The same change to both arms' configs (their PPO settings are the same): a smaller initial
+  # action noise. log_std -1 puts a standard deviation of 0.37 on every action in [-1, 1], on
+  # the CPG's frequency (1 to 8 Hz) a jitter of about 1.3 Hz at every env step.
+  cpg_logstd_m2: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-2]}
+  raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
   # Tuning trials of the raw arm. They ran against RL Zoo's HalfCheetah PPO, the raw config of
   # their day; raw_lr1e4_logstd_m1 won and is now halfcheetah_raw.yaml itself, so these no
   # longer resolve to what was tried (tuning.jsonl keeps what was).
