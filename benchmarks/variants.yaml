@@ -27,6 +27,11 @@ halfcheetah:
   # The CPG arm's config until the frequency trials: gait frequency 1 to 4 Hz. Its benchmark
   # results (seeds 0-2 to 200k, seed 0 to 1M) are kept under this name.
   cpg_freq4: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 4.0}"]}
+  # Two ablations run on the 1-4 Hz config (seed 0), kept under these names.
+  cpg_freq4_per_channel_freq:
+    arm: cpg
+    set: ["env_kwargs.frequency={low: 1.0, high: 4.0}", env_kwargs.per_channel_frequency=true]
+  cpg_freq4_fast_offsets: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 4.0}", env_kwargs.b=80.0]}
   # A gait frequency range up to 8 Hz (then 1 to 4 Hz; since the frequency trials, the config).
   cpg_freq_high: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 8.0}"]}
   # And amplitudes up to twice the half control range: the actuator clips the sine into a
