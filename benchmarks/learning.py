@@ -207,14 +207,17 @@ def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None)
     if not (run_dir / "model.zip").is_file():
         return
     sha = sha or config_sha(load_run_config(run_dir))
+    agent = load_agent(run_dir)
+    timesteps = int(agent.model.num_timesteps)
     if path.is_file():
         old = json.loads(path.read_text())
-        if old.get("config_sha") == sha and "mean_smoothness_sm" in old:
+        # The same config and the same model (a run continued to a later checkpoint is not).
+        same = old.get("config_sha") == sha and old.get("timesteps") == timesteps
+        if same and "mean_smoothness_sm" in old:
             return
-    agent = load_agent(run_dir)
     result = evaluate(agent, episodes=episodes, seed=EVAL_SEED)
     result["config_sha"] = sha
-    result["timesteps"] = int(agent.model.num_timesteps)
+    result["timesteps"] = timesteps
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1))
 
