@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from agents.config import ConfigError, _number, load_run_config
+from agents.interrupt import StopRequest
 
 __all__ = [
     "RLlibAgent",
@@ -456,42 +457,52 @@ def _progress(total: int, start: int, enabled: bool) -> Any:
 
 
 def _train_loop(algo: Any, run: _Run, progress_bar: bool) -> bool:
-    """Train whole iterations up to ``total_timesteps``; True if interrupted by Ctrl-C."""
-    import ray
+    """Train whole iterations up to ``total_timesteps``; True if interrupted by Ctrl-C.
 
-    config = run.config
-    bar = _progress(config["total_timesteps"], run.steps, progress_bar)
+    Ctrl-C ends the loop after the iteration under way (agents.interrupt); a second one
+    raises ``KeyboardInterrupt`` at once.
+    """
+    bar = _progress(run.config["total_timesteps"], run.steps, progress_bar)
     try:
-        while run.steps < config["total_timesteps"]:
-            try:
-                result = algo.train()
-            except ray.exceptions.RayError as err:
-                last = complete_checkpoint(run.run_dir / CHECKPOINT)
-                kept = json.loads((last / STATE).read_text())["timesteps"] if last else 0
-                first = (str(err).strip().splitlines() or [type(err).__name__])[0]
-                raise RunError(
-                    f"training stopped at {run.steps} steps: {type(err).__name__}: {first}; "
-                    f"the last complete checkpoint ({kept} steps) is in {run.run_dir / CHECKPOINT}"
-                    f", continue with train.py --resume {run.run_dir}"
-                ) from None
-            before = run.steps
-            run.record(result)
-            bar.update(min(run.steps, config["total_timesteps"]) - min(before, bar.total))
-            if run.steps >= run.next_eval:
-                run.evaluate(algo)
-                run.next_eval = (run.steps // config["eval"]["freq"] + 1) * config["eval"]["freq"]
-                if run.results:
-                    bar.set_postfix(eval=f"{np.mean(run.results[-1]):.1f}")
-            if run.steps >= run.next_checkpoint:
-                every = config["checkpoint_freq"]
-                name = f"step_{run.steps:09d}"
-                save_checkpoint(algo, run.run_dir / "checkpoints" / name, run.state())
-                run.next_checkpoint = (run.steps // every + 1) * every
+        with StopRequest() as stop:
+            while run.steps < run.config["total_timesteps"] and not stop.requested:
+                _iteration(algo, run, bar)
     except KeyboardInterrupt:
         return True
     finally:
         bar.close()
-    return False
+    return stop.requested
+
+
+def _iteration(algo: Any, run: _Run, bar: Any) -> None:
+    """One training iteration, then the evaluation and the checkpoint that are due."""
+    import ray
+
+    config = run.config
+    try:
+        result = algo.train()
+    except ray.exceptions.RayError as err:
+        last = complete_checkpoint(run.run_dir / CHECKPOINT)
+        kept = json.loads((last / STATE).read_text())["timesteps"] if last else 0
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise RunError(
+            f"training stopped at {run.steps} steps: {type(err).__name__}: {first}; "
+            f"the last complete checkpoint ({kept} steps) is in {run.run_dir / CHECKPOINT}"
+            f", continue with train.py --resume {run.run_dir}"
+        ) from None
+    before = run.steps
+    run.record(result)
+    bar.update(min(run.steps, config["total_timesteps"]) - min(before, bar.total))
+    if run.steps >= run.next_eval:
+        run.evaluate(algo)
+        run.next_eval = (run.steps // config["eval"]["freq"] + 1) * config["eval"]["freq"]
+        if run.results:
+            bar.set_postfix(eval=f"{np.mean(run.results[-1]):.1f}")
+    if run.steps >= run.next_checkpoint:
+        every = config["checkpoint_freq"]
+        name = f"step_{run.steps:09d}"
+        save_checkpoint(algo, run.run_dir / "checkpoints" / name, run.state())
+        run.next_checkpoint = (run.steps // every + 1) * every
 
 
 @contextlib.contextmanager

@@ -8,8 +8,6 @@ The run directory gets ``config.yaml`` (the resolved config and package versions
 from __future__ import annotations
 
 import platform
-import signal
-import threading
 import time
 from importlib import metadata
 from pathlib import Path
@@ -23,6 +21,7 @@ from stable_baselines3.common.utils import set_random_seed
 
 from agents.build import make_eval_env, make_model, make_training_env
 from agents.config import ConfigError, load_run_config
+from agents.interrupt import StopRequest
 
 __all__ = ["resume_run", "start_run", "train", "versions"]
 
@@ -55,35 +54,14 @@ class SaveNormalizer(BaseCallback):
 
 
 class StopOnInterrupt(BaseCallback):
-    """Ctrl-C (SIGINT) ends learning at the next env step instead of wherever it lands.
+    """Ends ``learn`` at the next env step once Ctrl-C was pressed (see agents.interrupt)."""
 
-    A ``KeyboardInterrupt`` raised at an arbitrary point can land inside a lock of another
-    thread's machinery (TensorBoard's event writer, for one) and hang the exit that follows;
-    asking SB3 to stop (``_on_step`` returns False) ends ``learn`` between two steps. A second
-    Ctrl-C interrupts at once, as usual. Only in the main thread, where signals arrive.
-    """
-
-    def __init__(self) -> None:
+    def __init__(self, stop: StopRequest) -> None:
         super().__init__()
-        self.requested = False
-        self._previous: Any = None
-
-    def _on_training_start(self) -> None:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._request)
-
-    def _request(self, signum: int, frame: Any) -> None:
-        self.requested = True
-        signal.signal(signal.SIGINT, self._previous)
-        self._previous = None
+        self.stop = stop
 
     def _on_step(self) -> bool:
-        return not self.requested
-
-    def _on_training_end(self) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        return not self.stop.requested
 
 
 def _resume_evaluations(callback: EvalCallback, path: Path) -> None:
@@ -207,21 +185,20 @@ def _learn(
     start_steps = model.num_timesteps
     remaining = config["total_timesteps"] - start_steps
     start, interrupted = time.perf_counter(), False
-    stop = StopOnInterrupt()
     try:
         if remaining > 0:
-            model.learn(
-                remaining,
-                callback=[*callbacks, stop],
-                progress_bar=progress_bar,
-                reset_num_timesteps=not resume,
-                tb_log_name="PPO",
-            )
-        interrupted = stop.requested
+            with StopRequest() as stop:
+                model.learn(
+                    remaining,
+                    callback=[*callbacks, StopOnInterrupt(stop)],
+                    progress_bar=progress_bar,
+                    reset_num_timesteps=not resume,
+                    tb_log_name="PPO",
+                )
+            interrupted = stop.requested
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        stop.on_training_end()  # the handler goes back even if learn() raised
         model.save(run_dir / "model.zip")
         normalizer = model.get_vec_normalize_env()
         if normalizer is not None:

@@ -250,21 +250,24 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     assert (run_dir / "model.zip").is_file() and (run_dir / "vecnormalize.pkl").is_file()
 
 
-def test_ctrl_c_asks_sb3_to_stop_between_steps_and_a_second_one_interrupts():
+def test_ctrl_c_asks_the_loop_to_stop_and_a_second_one_interrupts():
+    from agents.interrupt import StopRequest
     from agents.training import StopOnInterrupt
 
     before = signal.getsignal(signal.SIGINT)
-    stop = StopOnInterrupt()
-    stop._on_training_start()
-    try:
-        assert stop._on_step()
+    with StopRequest() as stop:
+        callback = StopOnInterrupt(stop)
+        assert callback._on_step() and signal.getsignal(signal.SIGINT) is not before
         os.kill(os.getpid(), signal.SIGINT)  # handled: no KeyboardInterrupt here
         time.sleep(0.01)
-        assert stop.requested and not stop._on_step()
+        assert stop.requested and not callback._on_step()
         assert signal.getsignal(signal.SIGINT) is before  # the next Ctrl-C interrupts
-    finally:
-        stop._on_training_end()
-        signal.signal(signal.SIGINT, before)
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)
+    assert signal.getsignal(signal.SIGINT) is before
+    with StopRequest():  # left without a Ctrl-C: the handler goes back too
+        assert signal.getsignal(signal.SIGINT) is not before
     assert signal.getsignal(signal.SIGINT) is before
 
 
