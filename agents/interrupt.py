@@ -4,7 +4,8 @@ A ``KeyboardInterrupt`` raised wherever the signal lands can land inside a lock 
 thread's machinery (TensorBoard's event writer, Ray's client) and hang the exit that follows.
 Inside ``with StopRequest() as stop:`` the first Ctrl-C (SIGINT) only sets ``stop.requested``,
 which the loop checks between steps; it also puts the previous handler back, so a second Ctrl-C
-interrupts at once, as usual. Outside the main thread, where signals never arrive, it does
+interrupts at once, as usual. Outside the main thread, where signals never arrive, and where
+SIGINT is ignored (a job started in the background by a non-interactive shell), it does
 nothing.
 """
 
@@ -27,7 +28,8 @@ class StopRequest:
         self._installed = False
 
     def __enter__(self) -> StopRequest:
-        if threading.current_thread() is threading.main_thread():
+        main = threading.current_thread() is threading.main_thread()
+        if main and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
             self._previous = signal.signal(signal.SIGINT, self._request)
             self._installed = True
         return self

@@ -236,8 +236,9 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     cmd = [sys.executable, str(ROOT / "train.py"), str(ROOT / "configs" / "swimmer_cpg.yaml"),
            "--run-dir", str(run_dir), "--no-progress", "--total-timesteps", "1000000"]  # fmt: skip
     proc = subprocess.Popen(
-        cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+        cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=default_sigint,
+    )  # fmt: skip
     deadline = time.time() + 120
     while not list((run_dir / "tb").glob("PPO_*")) and time.time() < deadline:
         time.sleep(0.2)
@@ -251,6 +252,19 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
 
 
 def test_ctrl_c_asks_the_loop_to_stop_and_a_second_one_interrupts():
+    from agents.interrupt import StopRequest
+
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        check_stop_request()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # ignored (a background job): left so
+        with StopRequest() as stop:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN and not stop.requested
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+
+
+def check_stop_request() -> None:
     from agents.interrupt import StopRequest
     from agents.training import StopOnInterrupt
 
@@ -269,6 +283,12 @@ def test_ctrl_c_asks_the_loop_to_stop_and_a_second_one_interrupts():
     with StopRequest():  # left without a Ctrl-C: the handler goes back too
         assert signal.getsignal(signal.SIGINT) is not before
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def default_sigint() -> None:
+    """In a child before exec: SIGINT at its default, even when the tests run as a background
+    job of a non-interactive shell (which starts them with SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def write(tmp_path: Path, text: str) -> Path:

@@ -260,6 +260,12 @@ def test_a_killed_env_runner_is_replaced_and_the_run_goes_on(cluster, tmp_path):
     no_partial_checkpoints(run_dir)
 
 
+def default_sigint() -> None:
+    """In a child before exec: SIGINT at its default, even when the tests run as a background
+    job of a non-interactive shell (which starts them with SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_saves_a_complete_checkpoint(cluster, tmp_path):
     run_dir = tmp_path / "interrupted"
     cmd = [sys.executable, str(ROOT / "train.py"), str(CONFIG), "--run-dir", str(run_dir),
@@ -267,7 +273,7 @@ def test_ctrl_c_saves_a_complete_checkpoint(cluster, tmp_path):
            "--total-timesteps", "100000", *TINY]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)  # fmt: skip
+                            text=True, env=env, preexec_fn=default_sigint)  # fmt: skip
     deadline = time.time() + 180
     while not (run_dir / "eval" / "evaluations.npz").is_file() and time.time() < deadline:
         time.sleep(0.2)
