@@ -1,9 +1,10 @@
 """Ctrl-C as a request to stop between two steps of a training loop.
 
-A ``KeyboardInterrupt`` raised wherever the signal lands can land inside a lock of another
-thread's machinery (TensorBoard's event writer, Ray's client) and hang the exit that follows.
-Inside ``with StopRequest() as stop:`` the first Ctrl-C (SIGINT) only sets ``stop.requested``,
-which the loop checks between steps; it also puts the previous handler back, so a second Ctrl-C
+A ``KeyboardInterrupt`` is raised wherever the signal lands: in the middle of a checkpoint
+being written, or inside a lock of another thread's machinery (TensorBoard's event writer,
+Ray's client). Stopping between steps leaves the run in a known state instead. Inside
+``with StopRequest() as stop:`` the first Ctrl-C (SIGINT) only sets ``stop.requested``, which
+the loop checks between steps; it also puts the previous handler back, so a second Ctrl-C
 interrupts at once, as usual. Outside the main thread, where signals never arrive, and where
 SIGINT is ignored (a job started in the background by a non-interactive shell), it does
 nothing.
