@@ -93,7 +93,7 @@ def run_episode(
     start_x = float(info["x_position"])
     total, length, speeds, forces, targets, angles = 0.0, 0, [], [], [], []
     step_forces, step_velocities = [], []
-    done = False
+    done, flipped = False, False
     while not done:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
         total += float(reward)
@@ -107,6 +107,8 @@ def run_episode(
         # Power is sampled once per env step, for CPG robots and raw twins alike.
         step_forces.append(data.actuator_force.copy())
         step_velocities.append(data.actuator_velocity.copy())
+        # Body 1 is every robot's torso: its z axis pointing down means it lies on its back.
+        flipped |= bool(data.xmat[1, 8] < 0.0)
         if recorder is not None:
             recorder.add(env)
     force = np.array(forces)
@@ -116,6 +118,7 @@ def run_episode(
         "length": length,
         "forward_speed": float(np.nanmean(speeds)),
         "distance": distance,
+        "flipped": flipped,
         "command_change": metrics.command_change(force),
         "command_jerk": metrics.command_jerk(force),
         "max_command_jump": metrics.max_command_jump(force),
@@ -218,6 +221,7 @@ def summarise(
         "std_return": float(returns.std()),
         "mean_length": mean("length"),
         "mean_forward_speed": mean("forward_speed"),
+        "flipped_fraction": mean("flipped"),
         **{f"mean_{key}": mean(key) for key in EPISODE_KEYS},
         "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
     }
@@ -281,6 +285,7 @@ COLUMNS = (  # (JSON key, header, format): what the table prints, per episode an
     ("max_command_jump", "max|dF|", "9.3f"),
     ("smoothness_sm", "Sm", "10.3g"),
     ("cost_of_transport", "CoT", "9.3f"),
+    ("flipped", "flipped", "9.1f"),
 )
 
 
@@ -294,11 +299,14 @@ def print_table(result: dict[str, Any], source: str) -> None:
     print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in COLUMNS))
     for k, row in enumerate(rows):
         print(f"{k:>8}" + "".join(f"{row[key]:>{fmt}}" for key, _, fmt in COLUMNS))
-    print(f"{'mean':>8}" + "".join(f"{result['mean_' + key]:>{fmt}}" for key, _, fmt in COLUMNS))
+    means = {key: result.get(f"mean_{key}") for key, _, _ in COLUMNS}
+    means["flipped"] = result["flipped_fraction"]
+    print(f"{'mean':>8}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in COLUMNS))
     print(f"{'std':>8}{result['std_return']:>12.1f}")
     print(
         "F: actuator force per physics step (action units); Sm: CAPS smoothness; "
-        "CoT: cost of transport (inf: did not move forward)"
+        "CoT: cost of transport (inf: did not move forward); flipped: the torso turned "
+        "upside down (mean: fraction of episodes)"
     )
 
 

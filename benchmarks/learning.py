@@ -52,6 +52,7 @@ TRAIN_OVERRIDES = ["eval.freq=100000000", "eval.episodes=1", "checkpoint_freq=10
 RECORD_KEYS = (
     "mean_return", "std_return", "mean_length", "mean_forward_speed", "mean_command_change",
     "mean_command_jerk", "mean_smoothness_sm", "mean_max_command_jump", "mean_cost_of_transport",
+    "flipped_fraction",
 )  # fmt: skip
 
 

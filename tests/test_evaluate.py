@@ -89,3 +89,32 @@ def test_videos_use_the_tracking_camera_unless_told_otherwise(env_id):
     assert render_kwargs(env_id, {"camera_id": -1}, None) == {"render_mode": "rgb_array"}
     with pytest.raises(ConfigError, match=r"--camera must name a camera of .* \(track\), got 'x'"):
         render_kwargs(env_id, {}, "x")
+
+
+class _TurnOver:
+    """A policy that, at env step ``at``, turns the HalfCheetah's torso upside down."""
+
+    env_id, env_kwargs = "cpg_env/HalfCheetahRaw-v0", {}
+
+    def __init__(self, env, at):
+        self.env, self.at, self.steps = env, at, 0
+
+    def act(self, obs, deterministic=True):
+        self.steps += 1
+        if self.steps == self.at:
+            self.env.unwrapped.data.qpos[2] = math.pi  # rooty: pitched half a turn
+        return np.zeros(6, dtype=np.float32)
+
+
+@pytest.mark.parametrize("at, flipped", [(20, True), (0, False)])
+def test_an_episode_counts_as_flipped_once_the_torso_is_upside_down(at, flipped):
+    import gymnasium as gym
+
+    from agents.evaluate import run_episode, summarise
+
+    env = gym.make("cpg_env/HalfCheetahRaw-v0", max_episode_steps=40)
+    result = run_episode(env, _TurnOver(env, at), seed=0, deterministic=True)
+    assert result["flipped"] is flipped
+    assert summarise("x", True, 0, [result, {**result, "flipped": False}])["flipped_fraction"] == (
+        0.5 if flipped else 0.0
+    )
