@@ -1,8 +1,9 @@
-# HalfCheetah-v5 under CPG control (torque mode). PPO as RL Zoo's HalfCheetah set for the raw
-# twin, but a 5x larger learning rate and a larger initial action noise; faster CPG rates and a
-# gait frequency of 1 to 8 Hz. With the raw twin's PPO settings unchanged, CPG-PPO stayed near
-# its starting gait (1088 at 200k); with frequencies up to 4 Hz it learned slower and its
-# policies pinned the frequency at 4 Hz (docs/benchmarks.md).
+# HalfCheetah-v5 under CPG control (torque mode). PPO: RL Baselines3 Zoo's HalfCheetah set with
+# a 5x larger learning rate and a larger initial action noise, the same settings as the raw twin
+# (configs/halfcheetah_raw.yaml); faster CPG rates and a gait frequency of 1 to 8 Hz. With RL
+# Zoo's settings unchanged, CPG-PPO stayed near its starting gait (1088 at 200k); with
+# frequencies up to 4 Hz it learned slower and its policies pinned the frequency at 4 Hz
+# (docs/benchmarks.md).
 env_id: cpg_env/HalfCheetah-v0
 env_kwargs:
   mu: 5.0
