@@ -214,7 +214,7 @@ def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None)
         old = json.loads(path.read_text())
         # The same config and the same model (a run continued to a later checkpoint is not).
         same = old.get("config_sha") == sha and old.get("timesteps") == timesteps
-        if same and "mean_smoothness_sm" in old:
+        if same and "flipped_fraction" in old:
             return
     result = evaluate(agent, episodes=episodes, seed=EVAL_SEED)
     result["config_sha"] = sha

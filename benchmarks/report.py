@@ -193,13 +193,15 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
             "**not yet measured** (no final evaluations with these metrics)."
         ]
         return []
-    keys = (
+    keys: tuple[tuple[str, str, str], ...] = (
         ("mean_return", "return", "{:.1f}"),
         ("mean_smoothness_sm", "smoothness Sm", "{:.4f}"),
         ("mean_command_jerk", "command jerk", "{:.5f}"),
         ("mean_max_command_jump", "largest jump", "{:.3f}"),
         ("mean_cost_of_transport", "cost of transport", "{:.3f}"),
     )
+    if all("flipped_fraction" in f for arm in ARMS for f in finals[arm]):
+        keys += (("flipped_fraction", "episodes flipped", "{:.0%}"),)
     mean = {arm: {k: float(np.mean([f[k] for f in finals[arm]])) for k, *_ in keys} for arm in ARMS}
     lines = [
         "",
@@ -213,11 +215,11 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
         lines.append(
             f"| {arm} | " + " | ".join(fmt.format(mean[arm][k]) for k, _, fmt in keys) + " |"
         )
-    ratio = {k: mean["raw"][k] / mean["cpg"][k] for k, *_ in keys[1:] if mean["cpg"][k] > 0}
+    ratio = {k: mean["raw"][k] / mean["cpg"][k] for k, *_ in keys[1:5] if mean["cpg"][k] > 0}
     lines.append(
         "| raw / CPG | | "
-        + " | ".join(f"{ratio.get(k, float('nan')):.1f}x" for k, *_ in keys[1:])
-        + " |"
+        + " | ".join(f"{ratio.get(k, float('nan')):.1f}x" for k, *_ in keys[1:5])
+        + " |" * (len(keys) - 4)
     )
     sm_ok = ratio.get("mean_smoothness_sm", 0) >= 5
     cot_ok = mean["cpg"]["mean_cost_of_transport"] < mean["raw"]["mean_cost_of_transport"]

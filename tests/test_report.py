@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -27,3 +28,32 @@ def test_probability_of_improvement_and_verdict():
     assert report.verdict(lo, hi) == "CPG better"
     p, lo, hi = report.improvement_ci(np.array([1.0, 3.0]), np.array([2.0, 2.0]), reps=500)
     assert p == 0.5 and report.verdict(lo, hi) == "not significant"
+
+
+def _final(out, robot, arm, seed, **numbers):
+    from benchmarks.learning import config_sha, variant_config
+
+    record = {"config_sha": config_sha(variant_config(robot, arm, 0, 1)), **numbers}
+    path = out / "final" / f"{robot}_{arm}__s{seed}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record))
+
+
+def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_path):
+    common = {"mean_command_jerk": 0.01, "mean_max_command_jump": 0.1}
+    _final(tmp_path, "halfcheetah", "cpg", 0, mean_return=3000.0, mean_smoothness_sm=0.01,
+           mean_cost_of_transport=2.0, flipped_fraction=1.0, **common)  # fmt: skip
+    _final(tmp_path, "halfcheetah", "cpg", 1, mean_return=1000.0, mean_smoothness_sm=0.03,
+           mean_cost_of_transport=4.0, flipped_fraction=0.0, **common)  # fmt: skip
+    _final(tmp_path, "halfcheetah", "raw", 0, mean_return=4000.0, mean_smoothness_sm=0.2,
+           mean_cost_of_transport=6.0, flipped_fraction=0.1, **common)  # fmt: skip
+    summary = {}
+    lines = report._smoothness_lines(tmp_path, "halfcheetah", summary)
+    table = [line for line in lines if line.startswith("|")]
+    assert len({line.count("|") for line in table}) == 1  # every row has the header's cells
+    assert table[2].split("|")[2:] == [" 2000.0 ", " 0.0200 ", " 0.01000 ", " 0.100 ", " 3.000 ",
+                                       " 50% ", ""]  # fmt: skip
+    assert table[4].split("|")[3:5] == [" 10.0x ", " 1.0x "]  # Sm 0.2 / 0.02
+    assert summary["cot"] == (3.0, 6.0)
+    assert "Sm at least 5x lower: **met** (10.0x)" in summary["targets"][0]
+    assert "at equal or higher return: **missed** (2000.0 vs 4000.0)" in summary["targets"][0]
