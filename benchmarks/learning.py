@@ -312,7 +312,7 @@ def main() -> None:
         "--restamp", action="store_true", help="stamp all results with the current configs"
     )
     parser.add_argument(
-        "--final", action="store_true", help="evaluate every run's final model, then report"
+        "--final", action="store_true", help="evaluate the robots' final models, then report"
     )
     parser.add_argument(
         "--job", nargs=3, metavar=("ROBOT", "VARIANT", "SEED"), help=argparse.SUPPRESS
@@ -326,7 +326,7 @@ def main() -> None:
 
     if args.final:
         for run_dir in sorted((args.out / "runs").iterdir()):
-            if "__stale_" not in run_dir.name:
+            if "__stale_" not in run_dir.name and run_dir.name.split("_")[0] in args.robots:
                 write_final(run_dir, args.out, args.episodes)
         write_report(args.out)
     elif args.restamp:
