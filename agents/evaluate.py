@@ -91,8 +91,7 @@ def run_episode(
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
     start_x = float(info["x_position"])
-    total, length, speeds, forces, targets, angles = 0.0, 0, [], [], [], []
-    step_forces, step_velocities = [], []
+    total, length, speeds, forces, velocities, targets, angles = 0.0, 0, [], [], [], [], []
     done, flipped = False, False
     while not done:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
@@ -101,12 +100,10 @@ def run_episode(
         done = terminated or truncated
         speeds.append(info.get("x_velocity", np.nan))
         forces.extend(info["actuator_force"])
+        velocities.extend(info["actuator_velocity"])
         if "cpg_output" in info:
             targets.extend(info["cpg_output"])
         angles.append(data.qpos[joints].copy())
-        # Power is sampled once per env step, for CPG robots and raw twins alike.
-        step_forces.append(data.actuator_force.copy())
-        step_velocities.append(data.actuator_velocity.copy())
         # Body 1 is every robot's torso: its z axis pointing down means it lies on its back.
         flipped |= bool(data.xmat[1, 8] < 0.0)
         if recorder is not None:
@@ -123,10 +120,11 @@ def run_episode(
         "command_jerk": metrics.command_jerk(force),
         "max_command_jump": metrics.max_command_jump(force),
         "smoothness_sm": metrics.smoothness_sm(force, 1.0 / model.opt.timestep),
+        # Power at physics rate, for CPG robots and raw twins alike.
         "cost_of_transport": metrics.cost_of_transport(
-            np.array(step_forces),
-            np.array(step_velocities),
-            dt=robot.dt,
+            force,
+            np.array(velocities),
+            dt=float(model.opt.timestep),
             mass=mujoco.mj_getTotalmass(model),
             gravity=float(np.linalg.norm(model.opt.gravity)),
             distance=distance,

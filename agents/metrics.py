@@ -97,7 +97,7 @@ def cost_of_transport(
         forces: ``(T, nu)`` actuator forces (``data.actuator_force``), one row per sample.
         velocities: ``(T, nu)`` actuator velocities (``data.actuator_velocity``, which is gear
             times joint velocity, so ``F v`` is the joint's mechanical power in W).
-        dt: seconds each sample stands for (the env step when power is sampled once per step).
+        dt: seconds each sample stands for (the physics timestep for samples at every step).
         mass: total mass in kg; gravity: ``|g|`` in m/s^2; distance: forward distance in m.
 
     Absolute power is summed, so braking (negative work) costs as much as driving, as for a

@@ -23,6 +23,7 @@ The physics backend is the one interface between the robots' formulas and a simu
         def step(rows (r,) | None, ctrl (r, frame_skip, nu)) -> actuator_force (r, frame_skip, nu)
             # one mj_step per command row, the solver's warm start carried over, for the
             # given envs (None: all); returns the force each actuator applied at each step
+        actuator_velocity: (N, frame_skip, nu)   # after each physics step of the last step
 
 :class:`MujocoBatchBackend` implements it with ``mujoco.batch.Batch``: its state rows are
 ``mjSTATE_INTEGRATION``, which includes ``qacc_warmstart``, so that consecutive env steps
@@ -90,6 +91,9 @@ class PhysicsBackend(Protocol):
     @property
     def cfrc_ext(self) -> FloatArray: ...
 
+    @property
+    def actuator_velocity(self) -> FloatArray: ...
+
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None: ...
 
     def step(self, rows: IntArray | None, ctrl: FloatArray) -> FloatArray: ...
@@ -134,7 +138,8 @@ class MujocoBatchBackend:
         self._scratch = mujoco.MjData(model)
         self._cfrc_ext = np.zeros((self.num_envs, model.nbody, 6))
         self._force = np.zeros((self.num_envs, self.frame_skip, model.nu))
-        self._record = {"actuator_force": self._force}
+        self._velocity = np.zeros((self.num_envs, self.frame_skip, model.nu))
+        self._record = {"actuator_force": self._force, "actuator_velocity": self._velocity}
 
     @property
     def qpos(self) -> FloatArray:
@@ -152,6 +157,10 @@ class MujocoBatchBackend:
     def cfrc_ext(self) -> FloatArray:
         return self._cfrc_ext
 
+    @property
+    def actuator_velocity(self) -> FloatArray:
+        return self._velocity
+
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None:
         """As Gymnasium's ``reset``: ``mj_resetData``, then ``set_state`` (``mj_forward``)."""
         self.batch.reset(rows, stage=mujoco.mjtStage.mjSTAGE_NONE)
@@ -163,12 +172,14 @@ class MujocoBatchBackend:
 
     def step(self, rows: IntArray | None, ctrl: FloatArray) -> FloatArray:
         """``frame_skip`` physics steps of the envs ``rows`` (None: all), one per command."""
+        record = ("actuator_force", "actuator_velocity")
         if rows is None:
-            self.batch.rollout(self.frame_skip, ctrl, record=("actuator_force",), out=self._record)
+            self.batch.rollout(self.frame_skip, ctrl, record=record, out=self._record)
             force = self._force
         else:
-            out = self.batch.rollout(self.frame_skip, ctrl, record=("actuator_force",), ids=rows)
+            out = self.batch.rollout(self.frame_skip, ctrl, record=record, ids=rows)
             force = out["actuator_force"]
+            self._velocity[rows] = out["actuator_velocity"]
         if self._with_cfrc_ext:
             self._complete_cfrc_ext(range(self.num_envs) if rows is None else rows.tolist())
         return force
@@ -567,6 +578,7 @@ class RobotVectorEnv(VectorEnv):
         reward, terminated, info = self.task.step_values(self.physics, self._before, ctrl_cost)
         obs = self._observation(self.task.observe(self.physics))
         obs, reward = self._finish_step(obs, reward, info, force)
+        info["actuator_velocity"] = self.physics.actuator_velocity.copy()
         self._before = self.task.position(self.physics)
         self._elapsed += 1
         limit = self.max_episode_steps
@@ -617,7 +629,8 @@ class RawVectorEnv(RobotVectorEnv):
 
     Each env equals ``gymnasium.make(raw_id)`` (seeded ``seed + i``): the same physics bit for
     bit, the control cost on the action as given (``float32`` actions give a ``float32``
-    cost, as the single env's), and ``info["actuator_force"]`` ``(N, frame_skip, nu)``.
+    cost, as the single env's), ``info["actuator_force"]`` and
+    ``info["actuator_velocity"]`` ``(N, frame_skip, nu)``.
 
     Example:
         >>> import gymnasium as gym, cpg_env

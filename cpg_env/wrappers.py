@@ -107,9 +107,10 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
     ``cos(phi)``, and amplitudes, offsets and their rates divided by their largest values;
     :attr:`observation_structure` gives the size of each part, in order.
 
-    info: the robot's, plus ``actuator_force`` (the actuator forces applied at each physics
-    step, ``(frame_skip, nu)`` in actuator order and the raw action's unit; the raw twins
-    report the same key), ``cpg_output`` (the CPG output at each physics step, channel order)
+    info: the robot's, plus ``actuator_force`` and ``actuator_velocity`` (the actuator forces
+    applied at each physics step and the actuator velocities after it, ``(frame_skip, nu)`` in
+    actuator order, the force in the raw action's unit; the raw twins report the same keys),
+    ``cpg_output`` (the CPG output at each physics step, channel order)
     and ``cpg_state`` (``[phi | r | delta | r' | delta']``).
 
     Requirements on ``env``: a Gymnasium ``MujocoEnv`` whose ``step`` drives the physics through
@@ -355,7 +356,9 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         self._zero_action = np.zeros(model.nu)
         self._commands = np.zeros((self._frame_skip, model.nu))
         self._forces = np.zeros((self._frame_skip, model.nu))
+        self._velocities = np.zeros((self._frame_skip, model.nu))
         self._ctrl, self._actuator_force = self._data.ctrl, self._data.actuator_force
+        self._actuator_velocity = self._data.actuator_velocity
         robot.do_simulation = self._do_simulation  # type: ignore[method-assign]
 
     @staticmethod
@@ -444,11 +447,13 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
     def _do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
         """Stands in for the robot's ``do_simulation``: one command per physics step."""
         model, data = self._model, self._data
-        ctrl, force = self._ctrl, self._actuator_force
-        for command, applied in zip(self._commands, self._forces, strict=True):
+        ctrl, force, velocity = self._ctrl, self._actuator_force, self._actuator_velocity
+        rows = zip(self._commands, self._forces, self._velocities, strict=True)
+        for command, applied, moved in rows:
             ctrl[:] = command
             mujoco.mj_step(model, data)
             applied[:] = force
+            moved[:] = velocity
         mujoco.mj_rnePostConstraint(model, data)
 
     def _observation(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -484,6 +489,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         reward = float(reward) - ctrl_cost
         info["reward_ctrl"] = -ctrl_cost
         info["actuator_force"] = self._forces.copy()
+        info["actuator_velocity"] = self._velocities.copy()
         info["cpg_output"] = x
         info["cpg_state"] = state = self.cpg.state[0]
         return self._observation(obs, state), reward, terminated, truncated, info

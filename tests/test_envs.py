@@ -406,18 +406,19 @@ def test_observation_structure_and_action_layout_describe_the_spaces(env_id):
     assert sum(sizes) == env.action_space.shape[0]
 
 
-@pytest.mark.parametrize("env_id", RAW_ENV_IDS)
-def test_raw_twins_report_the_force_of_every_physics_step(env_id):
+@pytest.mark.parametrize("env_id", RAW_ENV_IDS + ENV_IDS)
+def test_envs_report_the_force_and_velocity_of_every_physics_step(env_id):
     env = gym.make(env_id)
     robot = env.unwrapped
     env.reset(seed=0)
-    recorded = []
+    recorded, moved = [], []
     real_step = mujoco.mj_step
 
     def recording_step(model, data, nstep=1):
         for _ in range(nstep):
             real_step(model, data)
             recorded.append(data.actuator_force.copy())
+            moved.append(data.actuator_velocity.copy())
 
     action = env.action_space.sample()
     mujoco.mj_step = recording_step
@@ -427,6 +428,8 @@ def test_raw_twins_report_the_force_of_every_physics_step(env_id):
         mujoco.mj_step = real_step
     assert info["actuator_force"].shape == (robot.frame_skip, robot.model.nu)
     np.testing.assert_allclose(info["actuator_force"], np.array(recorded))
+    np.testing.assert_array_equal(info["actuator_velocity"], np.array(moved))
+    assert np.abs(np.diff(info["actuator_velocity"], axis=0)).max() > 0  # not one row repeated
 
 
 def test_import_registers_without_sb3_or_torch():

@@ -129,18 +129,32 @@ class QuietModelMixin:
 
 
 class ActuatorForceInfoMixin:
-    """For the raw twins: ``info["actuator_force"]``, the force of every physics step.
+    """For the raw twins: ``info["actuator_force"]`` and ``info["actuator_velocity"]``, the
+    actuator forces and velocities of every physics step.
 
     The CPG robots report the actuator forces applied at each of the ``frame_skip`` physics
-    steps of an env step as an array ``(frame_skip, nu)``; the raw twins report the same, so
-    that evaluation treats both alike. A raw robot's motors hold one command over the env step
-    and their force is ``gain * clip(ctrl)``, the same at every substep, so the row repeats.
+    steps of an env step as an array ``(frame_skip, nu)``, and the actuator velocities after
+    each; the raw twins report the same, so that evaluation treats both alike (power at physics
+    rate). A raw robot's motors hold one command over the env step and their force is
+    ``gain * clip(ctrl)``, the same at every substep, so the force row repeats. The physics
+    steps one ``mj_step`` at a time, which is what ``mj_step(nstep=frame_skip)`` does.
     """
 
     frame_skip: int
+    model: mujoco.MjModel
     data: mujoco.MjData
+
+    def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
+        model, data = self.model, self.data
+        data.ctrl[:] = ctrl
+        self._velocities = velocities = np.empty((n_frames, model.nu))
+        for k in range(n_frames):
+            mujoco.mj_step(model, data)
+            velocities[k] = data.actuator_velocity
+        mujoco.mj_rnePostConstraint(model, data)
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
         info["actuator_force"] = np.repeat(self.data.actuator_force[None], self.frame_skip, 0)
+        info["actuator_velocity"] = self._velocities
         return obs, reward, terminated, truncated, info
