@@ -47,6 +47,9 @@ CHECKPOINTS = (50_000, 100_000, 200_000, 500_000, 1_000_000)
 VARIANTS_FILE = ROOT / "benchmarks" / "variants.yaml"
 EVAL_SEED = 10_000
 TUNING_SEED = 100
+# How the final evaluations sample power for the cost of transport; finals of an older
+# sampling (once per env step) are evaluated again, and the report leaves them out.
+POWER_SAMPLING = "physics step"
 # Periodic evaluation inside training is replaced by the fresh evaluations here.
 TRAIN_OVERRIDES = ["eval.freq=100000000", "eval.episodes=1", "checkpoint_freq=100000000"]
 RECORD_KEYS = (
@@ -214,11 +217,12 @@ def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None)
         old = json.loads(path.read_text())
         # The same config and the same model (a run continued to a later checkpoint is not).
         same = old.get("config_sha") == sha and old.get("timesteps") == timesteps
-        if same and "flipped_fraction" in old:
+        if same and old.get("power_sampling") == POWER_SAMPLING:
             return
     result = evaluate(agent, episodes=episodes, seed=EVAL_SEED)
     result["config_sha"] = sha
     result["timesteps"] = timesteps
+    result["power_sampling"] = POWER_SAMPLING
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1))
 

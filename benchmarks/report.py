@@ -24,6 +24,7 @@ import numpy as np
 
 from benchmarks.learning import (
     ARMS,
+    POWER_SAMPLING,
     ROBOT_KEYS,
     config_sha,
     read_results,
@@ -105,7 +106,7 @@ def final_metrics(out: Path, robot: str, variant: str) -> list[dict[str, Any]]:
     finals = []
     for path in sorted(out.glob(f"final/{robot}_{variant}__s*.json")):
         data = json.loads(path.read_text())
-        if data.get("config_sha") == sha and "mean_smoothness_sm" in data:
+        if data.get("config_sha") == sha and data.get("power_sampling") == POWER_SAMPLING:
             finals.append(data)
     return finals
 

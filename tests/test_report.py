@@ -31,9 +31,10 @@ def test_probability_of_improvement_and_verdict():
 
 
 def _final(out, robot, arm, seed, **numbers):
-    from benchmarks.learning import config_sha, variant_config
+    from benchmarks.learning import POWER_SAMPLING, config_sha, variant_config
 
     record = {"config_sha": config_sha(variant_config(robot, arm, 0, 1)), **numbers}
+    record["power_sampling"] = POWER_SAMPLING
     path = out / "final" / f"{robot}_{arm}__s{seed}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record))
@@ -47,6 +48,12 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
            mean_cost_of_transport=4.0, flipped_fraction=0.0, **common)  # fmt: skip
     _final(tmp_path, "halfcheetah", "raw", 0, mean_return=4000.0, mean_smoothness_sm=0.2,
            mean_cost_of_transport=6.0, flipped_fraction=0.1, **common)  # fmt: skip
+    # a final of the older power sampling (once per env step) is left out
+    _final(tmp_path, "halfcheetah", "raw", 1, mean_return=0.0, mean_smoothness_sm=1.0,
+           mean_cost_of_transport=1.0, flipped_fraction=1.0, **common)  # fmt: skip
+    old = tmp_path / "final" / "halfcheetah_raw__s1.json"
+    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items()
+                               if k != "power_sampling"}))  # fmt: skip
     summary = {}
     lines = report._smoothness_lines(tmp_path, "halfcheetah", summary)
     table = [line for line in lines if line.startswith("|")]
