@@ -253,6 +253,11 @@ def _plot(robot: str, curves: dict[str, dict[int, dict[int, float]]], open_loop:
         iqm, lo, hi = (np.array([p[i] for _, p in points]) for i in range(3))
         ax.plot(x, iqm, "o-", color=color, label=f"{arm} PPO (IQM)")
         ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
+        for step, seeds in sorted(curves[arm].items()):
+            if len(seeds) < 3:  # an IQM of one or two runs: say so beside the point
+                value = iqm[list(x).index(step)]
+                ax.annotate(f"n={len(seeds)}", (step, value), textcoords="offset points",
+                            xytext=(-6, -12), ha="right", fontsize=7, color=color)  # fmt: skip
     if open_loop is not None:
         ax.axhline(open_loop, color="C0", ls="--", lw=1, label="open-loop CPG")
     ax.set(xlabel="environment steps", ylabel="return (10 episodes)")
