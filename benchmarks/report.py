@@ -49,9 +49,16 @@ def _estimates(scores: dict[str, Any], func: Any, reps: int) -> tuple[dict, dict
     """rliable's point estimates and 95 % stratified bootstrap intervals, reproducibly."""
     from rliable import library as rly
 
-    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
-        warnings.simplefilter("ignore", FutureWarning)
-        return rly.get_interval_estimates(scores, func, reps=reps, random_state=_rng())
+    # rliable's StratifiedBootstrap draws its indices from NumPy's global generator, not from
+    # the RandomState it is given: seed that one too, and put it back afterwards.
+    state = np.random.get_state()  # noqa: NPY002  (the legacy global generator is the point)
+    np.random.seed(0)  # noqa: NPY002
+    try:
+        with warnings.catch_warnings():  # arch deprecates the RandomState rliable passes it
+            warnings.simplefilter("ignore", FutureWarning)
+            return rly.get_interval_estimates(scores, func, reps=reps, random_state=_rng())
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
 
 
 def _iqm(s: np.ndarray) -> np.ndarray:
@@ -194,15 +201,16 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
             "**not yet measured** (no final evaluations with these metrics)."
         ]
         return []
-    keys: tuple[tuple[str, str, str], ...] = (
+    keys = (
         ("mean_return", "return", "{:.1f}"),
         ("mean_smoothness_sm", "smoothness Sm", "{:.4f}"),
         ("mean_command_jerk", "command jerk", "{:.5f}"),
         ("mean_max_command_jump", "largest jump", "{:.3f}"),
         ("mean_cost_of_transport", "cost of transport", "{:.3f}"),
+        ("flipped_fraction", "episodes flipped", "{:.0%}"),
     )
-    if all("flipped_fraction" in f for arm in ARMS for f in finals[arm]):
-        keys += (("flipped_fraction", "episodes flipped", "{:.0%}"),)
+    compared = ("mean_smoothness_sm", "mean_command_jerk", "mean_max_command_jump",
+                "mean_cost_of_transport")  # fmt: skip
     mean = {arm: {k: float(np.mean([f[k] for f in finals[arm]])) for k, *_ in keys} for arm in ARMS}
     lines = [
         "",
@@ -216,12 +224,9 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
         lines.append(
             f"| {arm} | " + " | ".join(fmt.format(mean[arm][k]) for k, _, fmt in keys) + " |"
         )
-    ratio = {k: mean["raw"][k] / mean["cpg"][k] for k, *_ in keys[1:5] if mean["cpg"][k] > 0}
-    lines.append(
-        "| raw / CPG | | "
-        + " | ".join(f"{ratio.get(k, float('nan')):.1f}x" for k, *_ in keys[1:5])
-        + " |" * (len(keys) - 4)
-    )
+    ratio = {k: mean["raw"][k] / mean["cpg"][k] for k in compared if mean["cpg"][k] > 0}
+    cells = [f"{ratio.get(k, float('nan')):.1f}x" if k in compared else "" for k, *_ in keys[1:]]
+    lines.append("| raw / CPG | | " + " | ".join(cells) + " |")
     sm_ok = ratio.get("mean_smoothness_sm", 0) >= 5
     cot_ok = mean["cpg"]["mean_cost_of_transport"] < mean["raw"]["mean_cost_of_transport"]
     ret_ok = mean["cpg"]["mean_return"] >= mean["raw"]["mean_return"]

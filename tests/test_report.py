@@ -21,6 +21,16 @@ def test_iqm_is_the_mean_of_the_middle_half():
     assert lo <= iqm <= hi and hi - lo < 100
 
 
+def test_intervals_are_the_same_on_every_call():
+    scores = np.array([246.6, 250.0, 230.0, 263.2, 258.7])
+    first = report.iqm_ci(scores, reps=500)
+    report._iqm_ci.cache_clear()
+    np.random.seed(123)  # noqa: NPY002  (whatever the global state)
+    assert report.iqm_ci(scores, reps=500) == first
+    x, y = np.array([1.0, 3.0, 5.0]), np.array([2.0, 2.5, 4.0])
+    assert report.improvement_ci(x, y, reps=500) == report.improvement_ci(x, y, reps=500)
+
+
 def test_probability_of_improvement_and_verdict():
     better, worse = np.array([5.0, 6.0, 7.0, 8.0]), np.array([1.0, 2.0, 3.0, 4.0])
     p, lo, hi = report.improvement_ci(better, worse, reps=500)
