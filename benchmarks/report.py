@@ -203,8 +203,8 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
         return []
     keys = (
         ("mean_return", "return", "{:.1f}"),
-        ("mean_smoothness_sm", "smoothness Sm", "{:.4f}"),
-        ("mean_command_jerk", "command jerk", "{:.5f}"),
+        ("mean_smoothness_sm", "smoothness Sm", "{:.3g}"),
+        ("mean_command_jerk", "command jerk", "{:.3g}"),
         ("mean_max_command_jump", "largest jump", "{:.3f}"),
         ("mean_cost_of_transport", "cost of transport", "{:.3f}"),
         ("flipped_fraction", "episodes flipped", "{:.0%}"),

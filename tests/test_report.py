@@ -68,7 +68,7 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
     lines = report._smoothness_lines(tmp_path, "halfcheetah", summary)
     table = [line for line in lines if line.startswith("|")]
     assert len({line.count("|") for line in table}) == 1  # every row has the header's cells
-    assert table[2].split("|")[2:] == [" 2000.0 ", " 0.0200 ", " 0.01000 ", " 0.100 ", " 3.000 ",
+    assert table[2].split("|")[2:] == [" 2000.0 ", " 0.02 ", " 0.01 ", " 0.100 ", " 3.000 ",
                                        " 50% ", ""]  # fmt: skip
     assert table[4].split("|")[3:5] == [" 10.0x ", " 1.0x "]  # Sm 0.2 / 0.02
     assert summary["cot"] == (3.0, 6.0)
