@@ -51,6 +51,11 @@ halfcheetah:
   # the CPG's frequency (1 to 8 Hz) a jitter of about 1.3 Hz at every env step.
   cpg_logstd_m2: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-2]}
   raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
+  # Temporally correlated exploration for both arms alike (gSDE, Raffin et al. 2022): the noise
+  # is a function of the policy's last hidden layer, redrawn every 4 env steps, at RL Zoo's
+  # gSDE initial scale (log_std -2 on the exploration matrix).
+  cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  raw_gsde: {arm: raw, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   # Tuning trials of the raw arm. They ran against RL Zoo's HalfCheetah PPO, the raw config of
   # their day; raw_lr1e4_logstd_m1 won and is now halfcheetah_raw.yaml itself, so these no
   # longer resolve to what was tried (tuning.jsonl keeps what was).
@@ -76,3 +81,12 @@ ant:
   cpg_base: {arm: cpg}
   cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
   cpg_logstd_m1_lr1e4: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
+  # Trials after the 1M plateau (CPG 2199 against raw 2872). The CPG arm's PD servos (kp 60 N m
+  # per rad) put at most 36 N m (a quarter of the motors' 150) behind a 0.6 rad target error, and
+  # its final policies pin the amplitudes and offsets at their limits: stiffer servos.
+  cpg_stiff: {arm: cpg, set: [env_kwargs.kp=150.0, env_kwargs.kd=10.0]}
+  # Temporally correlated exploration (gSDE), both arms alike, as on HalfCheetah.
+  cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  raw_gsde: {arm: raw, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  # The raw arm's partner trial of cpg_stiff: a smaller initial noise.
+  raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
