@@ -69,14 +69,17 @@ halfcheetah:
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
 
 ant:
-  # These six trials ran against the configs of their day: ant_raw.yaml was then RL Zoo's Ant
-  # PPO (normalised SB3 defaults); raw_logstd_m1_lr1e4 won and is now ant_raw.yaml itself, so
-  # the raw variants below no longer resolve to what was tried (tuning.jsonl keeps what was).
+  # The first six trials ran against the configs of their day: ant_raw.yaml was then RL Zoo's
+  # Ant PPO (normalised SB3 defaults), and raw_logstd_m1_lr1e4 won; after the next four,
+  # raw_logstd_m2 and cpg_stiff are ant_raw.yaml and ant_cpg.yaml, so these variants no longer
+  # all resolve to what was tried (tuning.jsonl keeps what was).
   raw_base: {arm: raw}
   # RL Zoo's Ant PPO written out (SB3's defaults), the raw arm's config until those trials:
   # its benchmark results (seeds 0-2, up to 1M) are kept under this name.
   raw_rlzoo: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
+  # log_std -1 with lr 1e-4 was the raw arm's config after those trials: its benchmark results
+  # (seeds 0-4 to 200k, 0-2 to 1M) are kept under this name.
   raw_logstd_m1_lr1e4: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
   cpg_base: {arm: cpg}
   cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
@@ -85,6 +88,9 @@ ant:
   # per rad) put at most 36 N m (a quarter of the motors' 150) behind a 0.6 rad target error, and
   # its final policies pin the amplitudes and offsets at their limits: stiffer servos.
   cpg_stiff: {arm: cpg, set: [env_kwargs.kp=150.0, env_kwargs.kd=10.0]}
+  # The CPG arm's config until then, the robot's default servos: its benchmark results (seeds
+  # 0-4 to 200k, 0-2 to 1M) are kept under this name.
+  cpg_kp60: {arm: cpg, set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0]}
   # Temporally correlated exploration (gSDE), both arms alike, as on HalfCheetah.
   cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   raw_gsde: {arm: raw, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
