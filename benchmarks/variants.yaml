@@ -56,6 +56,16 @@ halfcheetah:
   # gSDE initial scale (log_std -2 on the exploration matrix).
   cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   raw_gsde: {arm: raw, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  # The two ablations that cut the falls, together, with servos half as stiff as cpg_position's
+  # (0.8x the joint stiffness) so that they saturate less; and the raw arm's partner trial.
+  cpg_position_soft_logstd_m2:
+    arm: cpg
+    set:
+      - env_kwargs.mode=position
+      - "env_kwargs.kp=[192, 144, 96, 144, 96, 48]"
+      - "env_kwargs.kd=[19.2, 14.4, 9.6, 14.4, 9.6, 4.8]"
+      - ppo.policy_kwargs.log_std_init=-2
+  raw_n1024: {arm: raw, set: [ppo.n_steps=1024]}
   # Tuning trials of the raw arm. They ran against RL Zoo's HalfCheetah PPO, the raw config of
   # their day; raw_lr1e4_logstd_m1 won and is now halfcheetah_raw.yaml itself, so these no
   # longer resolve to what was tried (tuning.jsonl keeps what was).
