@@ -1,0 +1,53 @@
+"""Every variant of the learning benchmark resolves to a config that builds its env."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+learning = pytest.importorskip("benchmarks.learning")
+
+VARIANTS = [(robot, name) for robot, names in learning.read_variants().items() for name in names]
+
+
+@pytest.mark.parametrize(("robot", "variant"), VARIANTS, ids=[f"{r}-{v}" for r, v in VARIANTS])
+def test_variant_resolves_and_builds_its_env(robot, variant):
+    config = learning.variant_config(robot, variant, seed=0, total=1000)
+    arm, overrides = learning.variant_spec(robot, variant)
+    assert variant.startswith(arm)  # cpg_* changes the CPG arm's config, raw_* the raw arm's
+    assert config["env_id"].endswith("Raw-v0") == (arm == "raw")
+    env = gym.make(config["env_id"], **config["env_kwargs"])
+    try:
+        env.reset(seed=0)
+        env.step(env.action_space.sample())
+    finally:
+        env.close()
+
+
+def test_every_committed_result_is_of_its_variants_current_config():
+    # The report reads only results stamped with their variant's current config hash. A config
+    # changed without keeping its results under a variant that pins it would drop them silently.
+    out = learning.ROOT / "benchmarks" / "results"
+    checked = 0
+    for path in sorted(out.glob("*_s*.jsonl")):
+        records = learning.read_results(path)
+        if not records or records[0].get("robot") not in learning.ROBOT_KEYS:
+            continue  # not a result file of this benchmark (benchmarks/rllib_learning.py's)
+        first = records[0]
+        sha = learning.config_sha(learning.variant_config(first["robot"], first["variant"], 0, 1))
+        stale = [r["checkpoint"] for r in records if r.get("config_sha") != sha]
+        assert not stale, f"{path.name}: checkpoints {stale} are not of the current config"
+        checked += 1
+    for path in sorted(out.glob("final/*.json")):
+        robot, _, rest = path.stem.partition("_")
+        variant = rest.rsplit("__s", 1)[0]
+        sha = learning.config_sha(learning.variant_config(robot, variant, 0, 1))
+        assert json.loads(path.read_text()).get("config_sha") == sha, path.name
+        checked += 1
+    assert checked > 0
