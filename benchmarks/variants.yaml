@@ -15,6 +15,11 @@ swimmer:
   raw_lr1e3: {arm: raw, set: [ppo.learning_rate=1.0e-3]}
   raw_8x512: {arm: raw, set: [n_envs=8, ppo.n_steps=512]}
   raw_logstd_m05_epochs20: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-0.5, ppo.n_epochs=20]}
+  # After the 1M runs: the CPG policies hold the first joint's amplitude at the top of its range
+  # (1.5 rad) in 88 % of steps, and raw seed 0 passed them at 1M (358.4 against 351.9). Amplitudes
+  # up to the joints' range (100 degrees, 1.75 rad); the raw arm's partner trial, a wider network.
+  cpg_amplitude175: {arm: cpg, set: ["env_kwargs.amplitude={low: 0.0, high: 1.75}"]}
+  raw_net256: {arm: raw, set: ["ppo.policy_kwargs.net_arch=[256, 256]"]}
 
 halfcheetah:
   # Ablations of the CPG arm (run on the benchmark seeds, results under their own names):
