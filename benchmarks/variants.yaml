@@ -19,6 +19,9 @@ swimmer:
   # (1.5 rad) in 88 % of steps, and raw seed 0 passed them at 1M (358.4 against 351.9). Amplitudes
   # up to the joints' range (100 degrees, 1.75 rad); the raw arm's partner trial, a wider network.
   cpg_amplitude175: {arm: cpg, set: ["env_kwargs.amplitude={low: 0.0, high: 1.75}"]}
+  # The CPG arm's config until that trial, the robot's default amplitude range (up to 1.5 rad):
+  # its benchmark results (seeds 0-4 to 200k, 0-2 to 500k, 0-1 to 1M) are kept under this name.
+  cpg_amplitude15: {arm: cpg, set: ["env_kwargs.amplitude={low: 0.0, high: 1.5}"]}
   raw_net256: {arm: raw, set: ["ppo.policy_kwargs.net_arch=[256, 256]"]}
 
 halfcheetah:
