@@ -47,6 +47,9 @@ def default_config() -> dict[str, Any]:
         "device": "cpu",  # cpu | cuda | auto
         "backend": "sb3",  # sb3 (Stable-Baselines3) | rllib (Ray RLlib)
         "ppo": {},  # any PPO argument by its SB3 name, e.g. learning_rate, n_steps
+        # Exploration noise on a schedule instead of learned (SB3): {start, end, steps}, the
+        # policy's log std going linearly from start to end over the first `steps` env steps.
+        "log_std_schedule": {},
         "rllib": {},  # backend rllib: PPOConfig settings by their RLlib names, e.g. lr, lambda_
         "eval": {"freq": 10_000, "episodes": 5},  # freq in env steps, summed over envs
         "checkpoint_freq": 50_000,  # env steps, summed over envs
@@ -79,6 +82,7 @@ def section_keys(section: str) -> tuple[str, ...] | None:
     return {
         "normalize_kwargs": ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"),
         "eval": ("freq", "episodes"),
+        "log_std_schedule": ("start", "end", "steps"),
     }.get(section)
 
 
@@ -212,6 +216,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     for sub in ("freq", "episodes"):
         config["eval"][sub] = _number(f"eval.{sub}", config["eval"][sub], int)
     _check_ppo(config["ppo"])
+    _check_log_std_schedule(config)
     _check_rllib(config)
     _check_env(config["env_id"], config["env_kwargs"])
     return config
@@ -252,6 +257,27 @@ def _check_ppo(ppo: dict[str, Any]) -> None:
             f"ppo.policy_kwargs.activation_fn must be one of {', '.join(ACTIVATIONS)}, "
             f"got {activation!r}"
         )
+
+
+def _check_log_std_schedule(config: dict[str, Any]) -> None:
+    schedule = config["log_std_schedule"]
+    if not schedule:
+        return
+    missing = [k for k in ("start", "end", "steps") if k not in schedule]
+    if missing:
+        raise ConfigError(
+            f"log_std_schedule needs start, end and steps, got {schedule!r} (missing "
+            f"{', '.join(missing)})"
+        )
+    schedule["start"] = _number("log_std_schedule.start", schedule["start"], float)
+    schedule["end"] = _number("log_std_schedule.end", schedule["end"], float)
+    schedule["steps"] = _number("log_std_schedule.steps", schedule["steps"], int)
+    if schedule["steps"] < 1:
+        raise ConfigError(f"log_std_schedule.steps must be >= 1, got {schedule['steps']}")
+    if config["ppo"].get("use_sde"):
+        raise ConfigError("log_std_schedule does not apply with ppo.use_sde: true (gSDE)")
+    if config["backend"] != "sb3":
+        raise ConfigError(f"log_std_schedule needs backend sb3, got {config['backend']!r}")
 
 
 def _check_rllib(config: dict[str, Any]) -> None:

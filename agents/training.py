@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
@@ -50,6 +51,41 @@ class SaveNormalizer(BaseCallback):
         normalizer = self.model.get_vec_normalize_env()
         if normalizer is not None:
             normalizer.save(str(self.path))
+        return True
+
+
+def scheduled_log_std(schedule: dict[str, Any], timesteps: int) -> float:
+    """The log std of ``log_std_schedule`` after ``timesteps`` env steps: linear from
+    ``start`` to ``end`` over the first ``steps``, then ``end``."""
+    fraction = min(timesteps / schedule["steps"], 1.0)
+    return schedule["start"] + (schedule["end"] - schedule["start"]) * fraction
+
+
+class LogStdSchedule(BaseCallback):
+    """Holds the Gaussian policy's log std (every action alike) at the config's schedule: set at
+    the start of every rollout from the env steps so far, and no longer learned.
+
+    The schedule is in absolute env steps, so a resumed run continues it where it stopped.
+    """
+
+    def __init__(self, schedule: dict[str, Any]) -> None:
+        super().__init__()
+        self.schedule = schedule
+
+    def _log_std(self) -> torch.Tensor:
+        log_std = self.model.policy.log_std
+        assert isinstance(log_std, torch.Tensor)
+        return log_std
+
+    def _on_training_start(self) -> None:
+        self._log_std().requires_grad_(False)
+
+    def _on_rollout_start(self) -> None:
+        value = scheduled_log_std(self.schedule, self.model.num_timesteps)
+        with torch.no_grad():
+            self._log_std().fill_(value)
+
+    def _on_step(self) -> bool:
         return True
 
 
@@ -171,7 +207,10 @@ def _callbacks(config: dict[str, Any], run_dir: Path, resume: bool) -> list[Base
         name_prefix="model",
         save_vecnormalize=config["normalize"],
     )
-    return [evaluation, checkpoints]
+    callbacks: list[BaseCallback] = [evaluation, checkpoints]
+    if config["log_std_schedule"]:
+        callbacks.append(LogStdSchedule(config["log_std_schedule"]))
+    return callbacks
 
 
 def _learn(

@@ -192,6 +192,33 @@ def test_resume_continues_the_same_run(tmp_path):
     assert list(evaluations) == [128, 256, 384, 512]
 
 
+def test_log_std_schedule_sets_the_noise_and_a_resumed_run_continues_it(tmp_path):
+    from stable_baselines3 import PPO
+
+    # 4 envs x 64 steps per rollout: rollouts start at 0 and 256 steps, then 512 on resume.
+    # Linear from -0.5 to -2.5 over 512 steps, -1.5 at 256; a learned log std would have moved.
+    run_dir = tmp_path / "run"
+    schedule = "log_std_schedule={start: -0.5, end: -2.5, steps: 512}"
+    train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress",
+          "--total-timesteps", "512", "--set", schedule)  # fmt: skip
+    log_std = PPO.load(run_dir / "model.zip").policy.log_std.detach().numpy()
+    assert log_std.shape == (2,) and np.all(log_std == np.float32(-1.5))
+    done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "768", "--no-progress",
+               cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    log_std = PPO.load(run_dir / "model.zip").policy.log_std.detach().numpy()
+    assert np.all(log_std == np.float32(-2.5))  # the schedule's end, held after its steps
+
+
+def test_without_a_schedule_the_log_std_is_learned(tmp_path):
+    from stable_baselines3 import PPO
+
+    run_dir = tmp_path / "run"
+    train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress")
+    log_std = PPO.load(run_dir / "model.zip").policy.log_std.detach().numpy()
+    assert np.all(log_std != 0.0)  # SB3's initial value, moved by the updates
+
+
 @pytest.mark.slow
 def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
     from agents.build import load_agent, make_model, make_training_env
@@ -306,6 +333,7 @@ def run_dir_with(tmp_path: Path, config_text: str) -> str:
     return str(run_dir)
 
 
+SCHEDULE_WITH_GSDE = "log_std_schedule: {start: -1, end: -2, steps: 10}\nppo: {use_sde: true}\n"
 BAD_TRAIN = [
     (lambda p: [str(p / "missing.yaml")], "config file not found"),
     (lambda p: [str(write(p, "env_id: [unclosed\n"))], "is not valid YAML at line"),
@@ -315,6 +343,22 @@ BAD_TRAIN = [
         "unknown config key 'ppo.learning_rat'",
     ),
     (lambda p: [str(write(p, "eval: {every: 1}\n"))], "unknown config key 'eval.every'"),
+    (
+        lambda p: [str(write(p, "log_std_schedule: {start: -1, stop: -2}\n"))],
+        "unknown config key 'log_std_schedule.stop'; valid keys: start, end, steps",
+    ),
+    (
+        lambda p: [str(write(p, "log_std_schedule: {start: -1, end: -2}\n"))],
+        "log_std_schedule needs start, end and steps, got {'start': -1, 'end': -2} (missing steps)",
+    ),
+    (
+        lambda p: [str(write(p, "log_std_schedule: {start: -1, end: -2, steps: 0}\n"))],
+        "log_std_schedule.steps must be >= 1, got 0",
+    ),
+    (
+        lambda p: [str(write(p, SCHEDULE_WITH_GSDE))],
+        "log_std_schedule does not apply with ppo.use_sde: true",
+    ),
     (lambda p: [str(write(p, "n_envs: four\n"))], "n_envs must be a number, got 'four'"),
     (lambda p: [str(write(p, "normalize: 3\n"))], "normalize must be true or false, got 3"),
     (lambda p: [str(write(p, "ppo: {n_steps: 1.5}\n"))], "ppo.n_steps must be an integer"),
