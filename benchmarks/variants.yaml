@@ -74,6 +74,11 @@ halfcheetah:
       - "env_kwargs.kd=[19.2, 14.4, 9.6, 14.4, 9.6, 4.8]"
       - ppo.policy_kwargs.log_std_init=-2
   raw_n1024: {arm: raw, set: [ppo.n_steps=1024]}
+  # The noise on a schedule instead of learned, both arms alike (log_std_schedule): from the
+  # configs' -1 down to -2.5 (standard deviation 0.08, the raw arm's learned value at 500k) by
+  # 200k steps, then held.
+  cpg_logstd_decay: {arm: cpg, set: ["log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"]}
+  raw_logstd_decay: {arm: raw, set: ["log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"]}
   # Tuning trials of the raw arm. They ran against RL Zoo's HalfCheetah PPO, the raw config of
   # their day; raw_lr1e4_logstd_m1 won and is now halfcheetah_raw.yaml itself, so these no
   # longer resolve to what was tried (tuning.jsonl keeps what was).
