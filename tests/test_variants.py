@@ -19,7 +19,7 @@ VARIANTS = [(robot, name) for robot, names in learning.read_variants().items() f
 @pytest.mark.parametrize(("robot", "variant"), VARIANTS, ids=[f"{r}-{v}" for r, v in VARIANTS])
 def test_variant_resolves_and_builds_its_env(robot, variant):
     config = learning.variant_config(robot, variant, seed=0, total=1000)
-    arm, overrides = learning.variant_spec(robot, variant)
+    arm, _ = learning.variant_spec(robot, variant)
     assert variant.startswith(arm)  # cpg_* changes the CPG arm's config, raw_* the raw arm's
     assert config["env_id"].endswith("Raw-v0") == (arm == "raw")
     env = gym.make(config["env_id"], **config["env_kwargs"])
