@@ -36,8 +36,11 @@ EPISODE_KEYS = (
     "command_jerk",
     "max_command_jump",
     "smoothness_sm",
+    "smoothness_sm_above_10hz",
+    "saturated_fraction",
     "cost_of_transport",
 )
+SM_SPLIT_HZ = 10.0  # above every gait frequency the robots use: what is left is not the gait
 
 
 class Policy(Protocol):
@@ -78,6 +81,19 @@ class Recorder:
         self.bar.close()
 
 
+def force_limits(model: mujoco.MjModel) -> np.ndarray:
+    """Each actuator's largest |force|: its force range if limited, else its gain times its
+    control range (a raw motor's), else ``inf``."""
+    limits = np.full(model.nu, np.inf)
+    for i in range(model.nu):
+        if model.actuator_forcelimited[i]:
+            limits[i] = np.abs(model.actuator_forcerange[i]).max()
+        elif model.actuator_ctrllimited[i] and model.actuator_biastype[i] == 0:
+            gain = abs(model.actuator_gainprm[i, 0])
+            limits[i] = gain * np.abs(model.actuator_ctrlrange[i]).max()
+    return limits
+
+
 def run_episode(
     env: gym.Env,
     agent: Policy,
@@ -109,6 +125,8 @@ def run_episode(
         if recorder is not None:
             recorder.add(env)
     force = np.array(forces)
+    rate = 1.0 / model.opt.timestep
+    frequencies, sm_terms = metrics.smoothness_spectrum(force, rate)
     distance = float(info["x_position"]) - start_x
     return {
         "return": total,
@@ -119,7 +137,9 @@ def run_episode(
         "command_change": metrics.command_change(force),
         "command_jerk": metrics.command_jerk(force),
         "max_command_jump": metrics.max_command_jump(force),
-        "smoothness_sm": metrics.smoothness_sm(force, 1.0 / model.opt.timestep),
+        "smoothness_sm": float(sm_terms.sum()),
+        "smoothness_sm_above_10hz": float(sm_terms[frequencies > SM_SPLIT_HZ].sum()),
+        "saturated_fraction": metrics.saturated_fraction(force, force_limits(model)),
         # Power at physics rate, for CPG robots and raw twins alike.
         "cost_of_transport": metrics.cost_of_transport(
             force,
@@ -282,6 +302,8 @@ COLUMNS = (  # (JSON key, header, format): what the table prints, per episode an
     ("command_jerk", "|d2F|/step", "12.5f"),
     ("max_command_jump", "max|dF|", "9.3f"),
     ("smoothness_sm", "Sm", "10.3g"),
+    ("smoothness_sm_above_10hz", "Sm>10Hz", "10.3g"),
+    ("saturated_fraction", "at limit", "10.2f"),
     ("cost_of_transport", "CoT", "9.3f"),
     ("flipped", "flipped", "9.1f"),
 )
@@ -302,7 +324,8 @@ def print_table(result: dict[str, Any], source: str) -> None:
     print(f"{'mean':>8}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in COLUMNS))
     print(f"{'std':>8}{result['std_return']:>12.1f}")
     print(
-        "F: actuator force per physics step (action units); Sm: CAPS smoothness; "
+        "F: actuator force per physics step (action units); Sm: CAPS smoothness (Sm>10Hz: "
+        "its part above 10 Hz); at limit: share of forces at the actuator's limit; "
         "CoT: cost of transport (inf: did not move forward); flipped: the torso turned "
         "upside down (mean: fraction of episodes)"
     )

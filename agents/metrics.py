@@ -13,7 +13,9 @@ __all__ = [
     "command_jerk",
     "cost_of_transport",
     "max_command_jump",
+    "saturated_fraction",
     "smoothness_sm",
+    "smoothness_spectrum",
 ]
 
 
@@ -26,6 +28,35 @@ def _signal(forces: np.ndarray, min_length: int) -> np.ndarray:
             f"forces must have shape (T, nu) with T >= {min_length}, got {forces.shape}"
         )
     return forces
+
+
+def smoothness_spectrum(forces: np.ndarray, sample_rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The terms of CAPS smoothness Sm by frequency: ``(f_i, 2 M_i f_i / (n f_s))``, averaged
+    over actuators; their sum is :func:`smoothness_sm`.
+
+    A signal's Sm split into frequency bands says what makes it rough: a gait puts its terms at
+    the gait frequency and its first harmonics, while jumps and switching (a force held at its
+    limits and flipped, as a bang-bang controller does) spread theirs up to the Nyquist
+    frequency, where the weight ``f_i`` is largest. A square wave of frequency ``f`` has
+    ``M_k = 4 A / (pi k)`` at its odd harmonics ``k f``, so every harmonic adds the same term and
+    its Sm grows with the sample rate, about ``f_s / (pi f)`` times a sine's of the same
+    amplitude.
+
+    Example:
+        >>> t = np.arange(400) / 100.0
+        >>> f, terms = smoothness_spectrum(2.0 * np.sin(2 * np.pi * 5.0 * t), 100.0)
+        >>> float(f[terms.argmax()]), round(float(terms.sum()), 6)
+        (5.0, 0.001)
+    """
+    x = _signal(forces, 2)
+    if not sample_rate > 0:
+        raise ValueError(f"sample_rate must be > 0 Hz, got {sample_rate}")
+    length = len(x)
+    n = length // 2
+    amplitudes = 2.0 * np.abs(np.fft.rfft(x, axis=0)[:n]) / length
+    frequencies = np.arange(n) * sample_rate / length
+    terms = 2.0 / (n * sample_rate) * frequencies[:, None] * amplitudes
+    return frequencies, terms.mean(axis=1)
 
 
 def smoothness_sm(forces: np.ndarray, sample_rate: float) -> float:
@@ -53,15 +84,7 @@ def smoothness_sm(forces: np.ndarray, sample_rate: float) -> float:
         >>> round(smoothness_sm(2.0 * np.sin(2 * np.pi * 5.0 * t), 100.0), 6)
         0.001
     """
-    x = _signal(forces, 2)
-    if not sample_rate > 0:
-        raise ValueError(f"sample_rate must be > 0 Hz, got {sample_rate}")
-    length = len(x)
-    n = length // 2
-    amplitudes = 2.0 * np.abs(np.fft.rfft(x, axis=0)[:n]) / length
-    frequencies = np.arange(n) * sample_rate / length
-    per_actuator = 2.0 / (n * sample_rate) * (frequencies @ amplitudes)
-    return float(per_actuator.mean())
+    return float(smoothness_spectrum(forces, sample_rate)[1].sum())
 
 
 def command_change(forces: np.ndarray) -> float:
@@ -121,3 +144,21 @@ def cost_of_transport(
         return float("inf")
     energy = float(np.abs(forces * velocities).sum()) * dt
     return energy / (mass * gravity * distance)
+
+
+def saturated_fraction(forces: np.ndarray, limits: np.ndarray | float, tol: float = 1e-3) -> float:
+    """Share of samples, over steps and actuators, with the force at its limit.
+
+    A force counts as at its limit when ``|F| >= (1 - tol) * limit``; ``limits`` is one number
+    or one per actuator (``inf`` for an actuator without a limit, never counted). A policy that
+    holds its torques at the limits (bang-bang) has a share near 1.
+
+    Example:
+        >>> saturated_fraction(np.array([[1.0, 0.2], [-1.0, 0.5], [0.3, 0.5]]), 1.0)
+        0.3333333333333333
+    """
+    forces = _signal(forces, 1)
+    limits = np.broadcast_to(np.asarray(limits, dtype=np.float64), forces.shape[1:])
+    if not (np.all(limits > 0) and 0 <= tol < 1):
+        raise ValueError(f"limits must be > 0 and tol in [0, 1), got {limits} and {tol}")
+    return float((np.abs(forces) >= (1.0 - tol) * limits).mean())

@@ -50,13 +50,24 @@ TUNING_SEED = 100
 # How the final evaluations sample power for the cost of transport; finals of an older
 # sampling (once per env step) are evaluated again, and the report leaves them out.
 POWER_SAMPLING = "physics step"
+# Numbers a final evaluation must have; finals written before one was added are evaluated again.
+FINAL_KEYS = ("mean_smoothness_sm_above_10hz", "mean_saturated_fraction")
 # Periodic evaluation inside training is replaced by the fresh evaluations here.
 TRAIN_OVERRIDES = ["eval.freq=100000000", "eval.episodes=1", "checkpoint_freq=100000000"]
 RECORD_KEYS = (
     "mean_return", "std_return", "mean_length", "mean_forward_speed", "mean_command_change",
     "mean_command_jerk", "mean_smoothness_sm", "mean_max_command_jump", "mean_cost_of_transport",
-    "flipped_fraction",
+    "mean_smoothness_sm_above_10hz", "mean_saturated_fraction", "flipped_fraction",
 )  # fmt: skip
+
+
+def is_current_final(data: dict[str, Any], sha: str) -> bool:
+    """Whether a final evaluation's JSON is of config ``sha`` with today's metrics."""
+    return (
+        data.get("config_sha") == sha
+        and data.get("power_sampling") == POWER_SAMPLING
+        and all(key in data for key in FINAL_KEYS)
+    )
 
 
 # ---------------------------------------------------------------------------- variants
@@ -149,13 +160,15 @@ def append(path: Path, record: dict[str, Any]) -> None:
 
 # ---------------------------------------------------------------------------- training jobs
 def _fresh_run_dir(run_dir: Path, sha: str) -> None:
-    """Move a run directory of an older config aside, so that it is never continued."""
-    config_file = run_dir / "config.yaml"
-    if not config_file.is_file():
+    """Move a run directory aside that cannot be continued: one of an older config, or one
+    whose first segment was interrupted before it saved a model."""
+    if not run_dir.is_dir() or not any(run_dir.iterdir()):
         return
     from agents.config import load_run_config
 
-    if config_sha(load_run_config(run_dir)) != sha:
+    config_file = run_dir / "config.yaml"
+    interrupted = not (run_dir / "model.zip").is_file()
+    if interrupted or not config_file.is_file() or config_sha(load_run_config(run_dir)) != sha:
         run_dir.rename(run_dir.with_name(f"{run_dir.name}__stale_{int(time.time())}"))
 
 
@@ -218,8 +231,7 @@ def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None)
     if path.is_file():
         old = json.loads(path.read_text())
         # The same config and the same model (a run continued to a later checkpoint is not).
-        same = old.get("config_sha") == sha and old.get("timesteps") == timesteps
-        if same and old.get("power_sampling") == POWER_SAMPLING:
+        if is_current_final(old, sha) and old.get("timesteps") == timesteps:
             return
     result = evaluate(agent, episodes=episodes, seed=EVAL_SEED)
     result["config_sha"] = sha

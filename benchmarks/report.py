@@ -24,9 +24,9 @@ import numpy as np
 
 from benchmarks.learning import (
     ARMS,
-    POWER_SAMPLING,
     ROBOT_KEYS,
     config_sha,
+    is_current_final,
     read_results,
     variant_config,
 )
@@ -113,7 +113,7 @@ def final_metrics(out: Path, robot: str, variant: str) -> list[dict[str, Any]]:
     finals = []
     for path in sorted(out.glob(f"final/{robot}_{variant}__s*.json")):
         data = json.loads(path.read_text())
-        if data.get("config_sha") == sha and data.get("power_sampling") == POWER_SAMPLING:
+        if is_current_final(data, sha):
             finals.append(data)
     return finals
 
@@ -201,16 +201,22 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
             "**not yet measured** (no final evaluations with these metrics)."
         ]
         return []
+    for arm in ARMS:  # Sm's part up to 10 Hz: the gait's frequencies and first harmonics
+        for f in finals[arm]:
+            f["sm_to_10hz"] = f["mean_smoothness_sm"] - f["mean_smoothness_sm_above_10hz"]
     keys = (
         ("mean_return", "return", "{:.1f}"),
         ("mean_smoothness_sm", "smoothness Sm", "{:.3g}"),
+        ("sm_to_10hz", "Sm to 10 Hz", "{:.3g}"),
+        ("mean_smoothness_sm_above_10hz", "Sm above 10 Hz", "{:.3g}"),
         ("mean_command_jerk", "command jerk", "{:.3g}"),
         ("mean_max_command_jump", "largest jump", "{:.3f}"),
+        ("mean_saturated_fraction", "forces at limit", "{:.0%}"),
         ("mean_cost_of_transport", "cost of transport", "{:.3f}"),
         ("flipped_fraction", "episodes flipped", "{:.0%}"),
     )
-    compared = ("mean_smoothness_sm", "mean_command_jerk", "mean_max_command_jump",
-                "mean_cost_of_transport")  # fmt: skip
+    compared = ("mean_smoothness_sm", "sm_to_10hz", "mean_smoothness_sm_above_10hz",
+                "mean_command_jerk", "mean_max_command_jump", "mean_cost_of_transport")  # fmt: skip
     mean = {arm: {k: float(np.mean([f[k] for f in finals[arm]])) for k, *_ in keys} for arm in ARMS}
     lines = [
         "",

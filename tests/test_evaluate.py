@@ -12,7 +12,9 @@ from agents.metrics import (
     command_jerk,
     cost_of_transport,
     max_command_jump,
+    saturated_fraction,
     smoothness_sm,
+    smoothness_spectrum,
 )
 
 RATE = 100.0  # Hz
@@ -36,6 +38,66 @@ def test_smoothness_of_a_constant_is_zero_and_averages_over_actuators():
     assert smoothness_sm(np.full((400, 3), 7.0), RATE) == pytest.approx(0.0, abs=1e-12)
     two = np.stack([2.0 * np.sin(2 * np.pi * 5.0 * T), np.full_like(T, 1.0)], axis=1)
     assert smoothness_sm(two, RATE) == pytest.approx(1e-3 / 2)
+
+
+def test_the_spectrum_sums_to_sm_and_splits_it_by_frequency():
+    slow, fast = np.sin(2 * np.pi * 5.0 * T), 0.5 * np.sin(2 * np.pi * 20.0 * T)
+    frequencies, terms = smoothness_spectrum(np.stack([slow + fast, slow], axis=1), RATE)
+    assert terms.sum() == pytest.approx(smoothness_sm(np.stack([slow + fast, slow], 1), RATE))
+    # above 10 Hz only the 20 Hz sine of the first actuator is left, halved by the mean
+    above = terms[frequencies > 10.0].sum()
+    assert above == pytest.approx(smoothness_sm(fast, RATE) / 2)
+    assert frequencies[terms > 1e-9].tolist() == [5.0, 20.0]
+
+
+def test_a_square_wave_is_rougher_than_a_sine_by_about_the_rate_over_pi_f():
+    t = np.arange(4000) / RATE
+    for f in (0.5, 1.0, 2.0):
+        square = np.sign(np.sin(2 * np.pi * f * t + 0.1))
+        ratio = smoothness_sm(square, RATE) / smoothness_sm(np.sin(2 * np.pi * f * t), RATE)
+        assert 1.0 < ratio / (RATE / (math.pi * f)) < 1.3
+
+
+def test_saturated_fraction_counts_forces_at_their_limits():
+    forces = np.array([[1.0, -2.0, 5.0], [-0.9995, 1.0, 0.0], [0.5, -1.999, 1e9]])
+    limits = np.array([1.0, 2.0, np.inf])
+    # at the limit within 0.1 %: 1.0, -0.9995 (actuator 0); -2.0, -1.999 (1); never for inf
+    assert saturated_fraction(forces, limits) == pytest.approx(4 / 9)
+    assert saturated_fraction(forces, limits, tol=0.0) == pytest.approx(2 / 9)
+    with pytest.raises(ValueError, match="limits must be > 0"):
+        saturated_fraction(forces, np.array([1.0, 0.0, 1.0]))
+
+
+@pytest.mark.parametrize(
+    "env_id, action, share",
+    [("cpg_env/SwimmerRaw-v0", 1.0, 1.0), ("cpg_env/SwimmerRaw-v0", 0.5, 0.0),
+     ("cpg_env/HalfCheetahRaw-v0", -1.0, 1.0)],
+)  # fmt: skip
+def test_an_episode_reports_the_share_of_forces_at_the_motor_limits(env_id, action, share):
+    import gymnasium as gym
+
+    from agents.evaluate import force_limits, run_episode
+
+    class Constant:
+        def act(self, obs, deterministic=True):
+            return np.full(env.action_space.shape, action, dtype=np.float32)
+
+    env = gym.make(env_id, max_episode_steps=20)
+    assert force_limits(env.unwrapped.model).tolist() == [1.0] * env.action_space.shape[0]
+    result = run_episode(env, Constant(), seed=0, deterministic=True)
+    assert result["saturated_fraction"] == share
+    assert 0.0 <= result["smoothness_sm_above_10hz"] <= result["smoothness_sm"]
+
+
+def test_position_servos_are_limited_by_their_force_range():
+    import gymnasium as gym
+
+    from agents.evaluate import force_limits
+
+    env = gym.make("cpg_env/Swimmer-v0")
+    model = env.unwrapped.model
+    assert model.actuator_forcelimited.all()
+    assert force_limits(model).tolist() == np.abs(model.actuator_forcerange).max(1).tolist()
 
 
 def test_a_step_gives_its_jump_and_jerk():

@@ -53,13 +53,20 @@ def _final(out, robot, arm, seed, **numbers):
 def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_path):
     common = {"mean_command_jerk": 0.01, "mean_max_command_jump": 0.1}
     _final(tmp_path, "halfcheetah", "cpg", 0, mean_return=3000.0, mean_smoothness_sm=0.01,
+           mean_smoothness_sm_above_10hz=0.004, mean_saturated_fraction=0.1,
            mean_cost_of_transport=2.0, flipped_fraction=1.0, **common)  # fmt: skip
     _final(tmp_path, "halfcheetah", "cpg", 1, mean_return=1000.0, mean_smoothness_sm=0.03,
+           mean_smoothness_sm_above_10hz=0.006, mean_saturated_fraction=0.3,
            mean_cost_of_transport=4.0, flipped_fraction=0.0, **common)  # fmt: skip
     _final(tmp_path, "halfcheetah", "raw", 0, mean_return=4000.0, mean_smoothness_sm=0.2,
+           mean_smoothness_sm_above_10hz=0.15, mean_saturated_fraction=0.9,
            mean_cost_of_transport=6.0, flipped_fraction=0.1, **common)  # fmt: skip
+    # a final without today's metrics (written before they were added) is left out
+    _final(tmp_path, "halfcheetah", "raw", 2, mean_return=0.0, mean_smoothness_sm=1.0,
+           mean_cost_of_transport=1.0, flipped_fraction=1.0, **common)  # fmt: skip
     # a final of the older power sampling (once per env step) is left out
     _final(tmp_path, "halfcheetah", "raw", 1, mean_return=0.0, mean_smoothness_sm=1.0,
+           mean_smoothness_sm_above_10hz=0.5, mean_saturated_fraction=1.0,
            mean_cost_of_transport=1.0, flipped_fraction=1.0, **common)  # fmt: skip
     old = tmp_path / "final" / "halfcheetah_raw__s1.json"
     old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items()
@@ -68,9 +75,11 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
     lines = report._smoothness_lines(tmp_path, "halfcheetah", summary)
     table = [line for line in lines if line.startswith("|")]
     assert len({line.count("|") for line in table}) == 1  # every row has the header's cells
-    assert table[2].split("|")[2:] == [" 2000.0 ", " 0.02 ", " 0.01 ", " 0.100 ", " 3.000 ",
-                                       " 50% ", ""]  # fmt: skip
-    assert table[4].split("|")[3:5] == [" 10.0x ", " 1.0x "]  # Sm 0.2 / 0.02
+    # Sm 0.02, of it 0.005 above 10 Hz and 0.015 up to 10 Hz; forces at limit 20 %
+    assert table[2].split("|")[2:] == [" 2000.0 ", " 0.02 ", " 0.015 ", " 0.005 ", " 0.01 ",
+                                       " 0.100 ", " 20% ", " 3.000 ", " 50% ", ""]  # fmt: skip
+    # raw / CPG: Sm 0.2 / 0.02, up to 10 Hz 0.05 / 0.015, above 0.15 / 0.005, jerk 1
+    assert table[4].split("|")[3:7] == [" 10.0x ", " 3.3x ", " 30.0x ", " 1.0x "]
     assert summary["cot"] == (3.0, 6.0)
     assert "Sm at least 5x lower: **met** (10.0x)" in summary["targets"][0]
     assert "at equal or higher return: **missed** (2000.0 vs 4000.0)" in summary["targets"][0]

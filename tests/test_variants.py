@@ -51,3 +51,26 @@ def test_every_committed_result_is_of_its_variants_current_config():
         assert json.loads(path.read_text()).get("config_sha") == sha, path.name
         checked += 1
     assert checked > 0
+
+
+def test_run_dirs_that_cannot_be_continued_are_moved_aside(tmp_path):
+    import yaml
+
+    config = learning.variant_config("swimmer", "cpg", seed=0, total=1000)
+    sha = learning.config_sha(config)
+    other = learning.config_sha(learning.variant_config("swimmer", "cpg_amplitude15", 0, 1000))
+    runs = {}
+    for name, with_model in [("ok", True), ("interrupted", False), ("old", True)]:
+        run_dir = runs[name] = tmp_path / name
+        run_dir.mkdir()
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+        if with_model:
+            (run_dir / "model.zip").write_bytes(b"")
+    (tmp_path / "empty").mkdir()
+    learning._fresh_run_dir(runs["ok"], sha)
+    learning._fresh_run_dir(runs["interrupted"], sha)  # its first segment saved no model
+    learning._fresh_run_dir(runs["old"], other)  # trained with another config
+    learning._fresh_run_dir(tmp_path / "empty", sha)
+    left = sorted(p.name.split("__stale_")[0] + ("*" if "__stale_" in p.name else "")
+                  for p in tmp_path.iterdir())  # fmt: skip
+    assert left == ["empty", "interrupted*", "ok", "old*"]
