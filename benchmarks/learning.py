@@ -6,6 +6,7 @@ trials, and the report with IQM and bootstrap confidence intervals.
     python benchmarks/learning.py --tune --robots ant --variants raw raw_logstd_m1 [--seeds 100]
         [--checkpoints 200000]
     python benchmarks/learning.py --report
+    python benchmarks/learning.py --pin ROBOT ARM VARIANT
 
 A variant is ``cpg`` or ``raw`` (``configs/<robot>_<variant>.yaml``) or a named entry of
 ``benchmarks/variants.yaml`` (one of those configs with overrides: tuning trials, ablations).
@@ -21,7 +22,9 @@ metric into ``results/final/``.
 ``--tune`` runs trials instead: results go to ``results/tuning/`` and one line per trial
 (robot, arm, variant, changed keys, budget, seed, return) is added to
 ``results/tuning.jsonl``. ``--report`` writes the learning section of docs/benchmarks.md, its
-plots and the README's summary table from the results files alone.
+plots and the README's summary table from the results files alone. ``--pin`` keeps an arm's
+results under a variant's name after its config changed (tuning adopted a new one): define the
+variant in variants.yaml so that it resolves to the old config, change the config, then pin.
 """
 
 from __future__ import annotations
@@ -132,15 +135,79 @@ def restamp(out: Path) -> None:
             r["config_sha"] = config_sha(variant_config(r["robot"], r["variant"], 0, 1))
         path.write_text("".join(json.dumps(r) + "\n" for r in records))
     for path in sorted(out.glob("final/*.json")):
-        data = json.loads(path.read_text())
-        robot, _, rest = path.stem.partition("_")
-        variant = rest.rsplit("__s", 1)[0]
-        if robot in ROBOT_KEYS and "__s" in rest:
-            data["config_sha"] = config_sha(variant_config(robot, variant, 0, 1))
+        parts = split_run_name(path.stem)
+        if parts is not None:
+            data = json.loads(path.read_text())
+            data["config_sha"] = config_sha(variant_config(parts[0], parts[1], 0, 1))
             path.write_text(json.dumps(data, indent=1))
 
 
+def pin(out: Path, robot: str, arm: str, variant: str) -> None:
+    """Keep the results of ``robot``'s ``arm`` under ``variant``: result files, final
+    evaluations and run dirs renamed, the variant's name and config hash in every record.
+
+    For after the arm's config changed: ``variant`` must resolve to the config the results
+    were trained with (their hash), so nothing is pinned to a config it did not run.
+    """
+    from agents.config import load_run_config
+
+    if arm not in ARMS or variant_spec(robot, variant)[0] != arm or variant in ARMS:
+        raise SystemExit(f"learning.py --pin: {variant!r} must be a variant of {robot}'s {arm} arm")
+    sha = config_sha(variant_config(robot, variant, 0, 1))
+    files = sorted(out.glob(f"{robot}_{arm}_s*.jsonl"))
+    finals = [p for p in sorted(out.glob(f"final/{robot}_{arm}__s*.json"))
+              if split_run_name(p.stem) is not None]  # fmt: skip
+    runs = [p for p in sorted((out / "runs").glob(f"{robot}_{arm}__s*"))
+            if split_run_name(p.name) is not None]  # fmt: skip
+    if not files:
+        raise SystemExit(f"learning.py --pin: no results of {robot}'s {arm} arm in {out}")
+    for path in files:
+        trained = {r.get("config_sha") for r in read_results(path)}
+        if trained != {sha}:
+            raise SystemExit(
+                f"learning.py --pin: {path.name} was trained with config {sorted(trained)}, "
+                f"but variant {variant!r} resolves to {sha}; define it so that it gives the "
+                "old config, and change the arm's config before pinning"
+            )
+    for old in [*files, *finals, *runs]:
+        new = old.with_name(old.name.replace(f"{robot}_{arm}_", f"{robot}_{variant}_", 1))
+        if new.exists():
+            raise SystemExit(f"learning.py --pin: {new} exists already; nothing was moved")
+    for path in files:
+        records = [{**r, "variant": variant} for r in read_results(path)]
+        target = path.with_name(path.name.replace(f"{robot}_{arm}_", f"{robot}_{variant}_", 1))
+        target.write_text("".join(json.dumps(r) + "\n" for r in records))
+        path.unlink()
+    for path in finals:
+        path.rename(path.with_name(path.name.replace(f"{robot}_{arm}__", f"{robot}_{variant}__")))
+    for run_dir in runs:
+        target = run_dir.with_name(run_dir.name.replace(f"{robot}_{arm}__", f"{robot}_{variant}__"))
+        run_dir.rename(target)
+        if (target / "config.yaml").is_file() and config_sha(load_run_config(target)) != sha:
+            print(f"learning.py --pin: {target.name}'s config.yaml is not the variant's config; "
+                  "it will be trained afresh, not continued", flush=True)  # fmt: skip
+    print(
+        f"pinned {len(files)} result files, {len(finals)} final evaluations and {len(runs)} "
+        f"run dirs of {robot}'s {arm} arm as {variant}"
+    )
+
+
 # ---------------------------------------------------------------------------- results files
+def split_run_name(name: str) -> tuple[str, str, int] | None:
+    """``(robot, variant, seed)`` of a run dir's or final evaluation's name,
+    ``<robot>_<variant>__s<seed>``; ``None`` for any other name (a run dir moved aside).
+
+    Example:
+        >>> split_run_name("ant_raw_logstd_m1_lr1e4__s3"), split_run_name("ant_cpg__s0__stale_1")
+        (('ant', 'raw_logstd_m1_lr1e4', 3), None)
+    """
+    robot, _, rest = name.partition("_")
+    variant, sep, seed = rest.rpartition("__s")
+    if robot not in ROBOT_KEYS or not sep or not variant or not seed.isdigit():
+        return None
+    return robot, variant, int(seed)
+
+
 def results_path(out: Path, robot: str, variant: str, seed: int | None = None) -> Path:
     name = f"{robot}_{variant}" + ("" if seed is None else f"_s{seed}")
     return out / f"{name}.jsonl"
@@ -333,6 +400,12 @@ def main() -> None:
         "--final", action="store_true", help="evaluate the robots' final models, then report"
     )
     parser.add_argument(
+        "--pin",
+        nargs=3,
+        metavar=("ROBOT", "ARM", "VARIANT"),
+        help="keep an arm's results under a variant that gives its old config",
+    )
+    parser.add_argument(
         "--job", nargs=3, metavar=("ROBOT", "VARIANT", "SEED"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
@@ -344,11 +417,14 @@ def main() -> None:
 
     if args.final:
         for run_dir in sorted((args.out / "runs").iterdir()):
-            if "__stale_" not in run_dir.name and run_dir.name.split("_")[0] in args.robots:
+            parts = split_run_name(run_dir.name)
+            if parts is not None and parts[0] in args.robots:
                 write_final(run_dir, args.out, args.episodes)
         write_report(args.out)
     elif args.restamp:
         restamp(args.out)
+    elif args.pin:
+        pin(args.out, *args.pin)
     elif args.report:
         sync_tuning_log(args.out)
         write_report(args.out)

@@ -45,8 +45,7 @@ def test_every_committed_result_is_of_its_variants_current_config():
         assert not stale, f"{path.name}: checkpoints {stale} are not of the current config"
         checked += 1
     for path in sorted(out.glob("final/*.json")):
-        robot, _, rest = path.stem.partition("_")
-        variant = rest.rsplit("__s", 1)[0]
+        robot, variant, _ = learning.split_run_name(path.stem)
         sha = learning.config_sha(learning.variant_config(robot, variant, 0, 1))
         assert json.loads(path.read_text()).get("config_sha") == sha, path.name
         checked += 1
@@ -74,3 +73,43 @@ def test_run_dirs_that_cannot_be_continued_are_moved_aside(tmp_path):
     left = sorted(p.name.split("__stale_")[0] + ("*" if "__stale_" in p.name else "")
                   for p in tmp_path.iterdir())  # fmt: skip
     assert left == ["empty", "interrupted*", "ok", "old*"]
+
+
+def _sha(robot, variant):
+    return learning.config_sha(learning.variant_config(robot, variant, 0, 1))
+
+
+def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_path):
+    # swimmer's cpg_amplitude15 gives the CPG config as it was before amplitudes went to 1.75
+    old = _sha("swimmer", "cpg_amplitude15")
+    record = {"robot": "swimmer", "variant": "cpg", "seed": 0, "checkpoint": 50000}
+    (tmp_path / "swimmer_cpg_s0.jsonl").write_text(json.dumps({**record, "config_sha": old}) + "\n")
+    (tmp_path / "swimmer5_cpg_s0.jsonl").write_text("{}\n")  # another robot: untouched
+    (tmp_path / "final").mkdir()
+    (tmp_path / "final" / "swimmer_cpg__s0.json").write_text(json.dumps({"config_sha": old}))
+    (tmp_path / "runs" / "swimmer_cpg__s0").mkdir(parents=True)
+    (tmp_path / "runs" / "swimmer_cpg__s0__stale_1").mkdir()  # moved aside: left alone
+    learning.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
+    pinned = learning.read_results(tmp_path / "swimmer_cpg_amplitude15_s0.jsonl")
+    assert pinned == [{**record, "variant": "cpg_amplitude15", "config_sha": old}]
+    assert sorted(p.name for p in tmp_path.glob("*.jsonl")) == [
+        "swimmer5_cpg_s0.jsonl", "swimmer_cpg_amplitude15_s0.jsonl"]  # fmt: skip
+    assert [p.name for p in (tmp_path / "final").iterdir()] == ["swimmer_cpg_amplitude15__s0.json"]
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
+        "swimmer_cpg__s0__stale_1", "swimmer_cpg_amplitude15__s0"]  # fmt: skip
+
+
+def test_pin_refuses_results_of_another_config_and_moves_nothing(tmp_path):
+    now = {"robot": "swimmer", "variant": "cpg", "config_sha": _sha("swimmer", "cpg")}
+    (tmp_path / "swimmer_cpg_s0.jsonl").write_text(json.dumps(now) + "\n")
+    with pytest.raises(SystemExit, match="swimmer_cpg_s0.jsonl was trained with config"):
+        learning.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
+    with pytest.raises(SystemExit, match="must be a variant of swimmer's raw arm"):
+        learning.pin(tmp_path, "swimmer", "raw", "cpg_amplitude15")
+    assert [p.name for p in tmp_path.iterdir()] == ["swimmer_cpg_s0.jsonl"]
+
+
+def test_run_names_split_into_robot_variant_and_seed():
+    assert learning.split_run_name("halfcheetah_raw_rlzoo__s2") == ("halfcheetah", "raw_rlzoo", 2)
+    for name in ("ant_cpg__s0__stale_17", "rllib_ant_s0", "ant_cpg", "ant___s1"):
+        assert learning.split_run_name(name) is None, name
