@@ -6,7 +6,7 @@ trials, and the report with IQM and bootstrap confidence intervals.
     python benchmarks/learning.py --tune --robots ant --variants raw raw_logstd_m1 [--seeds 100]
         [--checkpoints 200000]
     python benchmarks/learning.py --report
-    python benchmarks/learning.py --pin ROBOT ARM VARIANT
+    python benchmarks/learning.py --pin ROBOT FROM TO
 
 A variant is ``cpg`` or ``raw`` (``configs/<robot>_<variant>.yaml``) or a named entry of
 ``benchmarks/variants.yaml`` (one of those configs with overrides: tuning trials, ablations).
@@ -22,9 +22,9 @@ metric into ``results/final/``.
 ``--tune`` runs trials instead: results go to ``results/tuning/`` and one line per trial
 (robot, arm, variant, changed keys, budget, seed, return) is added to
 ``results/tuning.jsonl``. ``--report`` writes the learning section of docs/benchmarks.md, its
-plots and the README's summary table from the results files alone. ``--pin`` keeps an arm's
-results under a variant's name after its config changed (tuning adopted a new one): define the
-variant in variants.yaml so that it resolves to the old config, change the config, then pin.
+plots and the README's summary table from the results files alone. ``--pin`` renames results
+after an arm's config changed (tuning adopted a new one): the arm's old results go to a variant
+defined in variants.yaml to resolve to the old config, or a variant's results become the arm's.
 """
 
 from __future__ import annotations
@@ -142,53 +142,58 @@ def restamp(out: Path) -> None:
             path.write_text(json.dumps(data, indent=1))
 
 
-def pin(out: Path, robot: str, arm: str, variant: str) -> None:
-    """Keep the results of ``robot``'s ``arm`` under ``variant``: result files, final
-    evaluations and run dirs renamed, the variant's name and config hash in every record.
+def pin(out: Path, robot: str, source: str, target: str) -> None:
+    """Keep the results of ``robot``'s ``source`` (an arm or a variant) under ``target``: result
+    files, final evaluations and run dirs renamed, ``target``'s name in every record.
 
-    For after the arm's config changed: ``variant`` must resolve to the config the results
-    were trained with (their hash), so nothing is pinned to a config it did not run.
+    For after an arm's config changed: ``--pin ROBOT raw raw_old`` keeps the arm's results under
+    a variant that gives the old config, and ``--pin ROBOT raw_new raw`` makes a variant's
+    results the arm's when its settings became the config. ``target`` must resolve to the
+    config the results were trained with (their hash), so nothing is pinned to a config it did
+    not run; nothing is moved if anything is refused.
     """
     from agents.config import load_run_config
 
-    if arm not in ARMS or variant_spec(robot, variant)[0] != arm or variant in ARMS:
-        raise SystemExit(f"learning.py --pin: {variant!r} must be a variant of {robot}'s {arm} arm")
-    sha = config_sha(variant_config(robot, variant, 0, 1))
-    files = sorted(out.glob(f"{robot}_{arm}_s*.jsonl"))
-    finals = [p for p in sorted(out.glob(f"final/{robot}_{arm}__s*.json"))
+    if source == target or variant_spec(robot, source)[0] != variant_spec(robot, target)[0]:
+        raise SystemExit(
+            f"learning.py --pin: {source!r} and {target!r} must be two names of one arm of {robot}"
+        )
+    sha = config_sha(variant_config(robot, target, 0, 1))
+
+    def renamed(path: Path) -> Path:
+        return path.with_name(path.name.replace(f"{robot}_{source}_", f"{robot}_{target}_", 1))
+
+    files = sorted(out.glob(f"{robot}_{source}_s*.jsonl"))
+    finals = [p for p in sorted(out.glob(f"final/{robot}_{source}__s*.json"))
               if split_run_name(p.stem) is not None]  # fmt: skip
-    runs = [p for p in sorted((out / "runs").glob(f"{robot}_{arm}__s*"))
+    runs = [p for p in sorted((out / "runs").glob(f"{robot}_{source}__s*"))
             if split_run_name(p.name) is not None]  # fmt: skip
     if not files:
-        raise SystemExit(f"learning.py --pin: no results of {robot}'s {arm} arm in {out}")
+        raise SystemExit(f"learning.py --pin: no results of {robot}'s {source} in {out}")
     for path in files:
         trained = {r.get("config_sha") for r in read_results(path)}
         if trained != {sha}:
             raise SystemExit(
                 f"learning.py --pin: {path.name} was trained with config {sorted(trained)}, "
-                f"but variant {variant!r} resolves to {sha}; define it so that it gives the "
-                "old config, and change the arm's config before pinning"
+                f"but {target!r} resolves to {sha}; define it so that it gives the results' "
+                "config (and change the arm's config first)"
             )
-    for old in [*files, *finals, *runs]:
-        new = old.with_name(old.name.replace(f"{robot}_{arm}_", f"{robot}_{variant}_", 1))
-        if new.exists():
-            raise SystemExit(f"learning.py --pin: {new} exists already; nothing was moved")
+    for path in [*files, *finals, *runs]:
+        if renamed(path).exists():
+            raise SystemExit(f"learning.py --pin: {renamed(path)} exists already; nothing moved")
     for path in files:
-        records = [{**r, "variant": variant} for r in read_results(path)]
-        target = path.with_name(path.name.replace(f"{robot}_{arm}_", f"{robot}_{variant}_", 1))
-        target.write_text("".join(json.dumps(r) + "\n" for r in records))
+        records = [{**r, "variant": target} for r in read_results(path)]
+        renamed(path).write_text("".join(json.dumps(r) + "\n" for r in records))
         path.unlink()
-    for path in finals:
-        path.rename(path.with_name(path.name.replace(f"{robot}_{arm}__", f"{robot}_{variant}__")))
-    for run_dir in runs:
-        target = run_dir.with_name(run_dir.name.replace(f"{robot}_{arm}__", f"{robot}_{variant}__"))
-        run_dir.rename(target)
-        if (target / "config.yaml").is_file() and config_sha(load_run_config(target)) != sha:
-            print(f"learning.py --pin: {target.name}'s config.yaml is not the variant's config; "
+    for path in [*finals, *runs]:
+        path.rename(renamed(path))
+    for run_dir in map(renamed, runs):
+        if (run_dir / "config.yaml").is_file() and config_sha(load_run_config(run_dir)) != sha:
+            print(f"learning.py --pin: {run_dir.name}'s config.yaml is not {target}'s config; "
                   "it will be trained afresh, not continued", flush=True)  # fmt: skip
     print(
         f"pinned {len(files)} result files, {len(finals)} final evaluations and {len(runs)} "
-        f"run dirs of {robot}'s {arm} arm as {variant}"
+        f"run dirs of {robot}'s {source} as {target}"
     )
 
 
@@ -402,8 +407,8 @@ def main() -> None:
     parser.add_argument(
         "--pin",
         nargs=3,
-        metavar=("ROBOT", "ARM", "VARIANT"),
-        help="keep an arm's results under a variant that gives its old config",
+        metavar=("ROBOT", "FROM", "TO"),
+        help="rename an arm's or variant's results to a name that gives their config",
     )
     parser.add_argument(
         "--job", nargs=3, metavar=("ROBOT", "VARIANT", "SEED"), help=argparse.SUPPRESS

@@ -97,6 +97,9 @@ def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_pat
     assert [p.name for p in (tmp_path / "final").iterdir()] == ["swimmer_cpg_amplitude15__s0.json"]
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
         "swimmer_cpg__s0__stale_1", "swimmer_cpg_amplitude15__s0"]  # fmt: skip
+    # and back: a variant's results become the arm's only if the arm gives their config
+    with pytest.raises(SystemExit, match="swimmer_cpg_amplitude15_s0.jsonl was trained with"):
+        learning.pin(tmp_path, "swimmer", "cpg_amplitude15", "cpg")
 
 
 def test_pin_refuses_results_of_another_config_and_moves_nothing(tmp_path):
@@ -104,8 +107,10 @@ def test_pin_refuses_results_of_another_config_and_moves_nothing(tmp_path):
     (tmp_path / "swimmer_cpg_s0.jsonl").write_text(json.dumps(now) + "\n")
     with pytest.raises(SystemExit, match="swimmer_cpg_s0.jsonl was trained with config"):
         learning.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
-    with pytest.raises(SystemExit, match="must be a variant of swimmer's raw arm"):
+    with pytest.raises(SystemExit, match="must be two names of one arm of swimmer"):
         learning.pin(tmp_path, "swimmer", "raw", "cpg_amplitude15")
+    with pytest.raises(SystemExit, match="no results of swimmer's cpg_amplitude15"):
+        learning.pin(tmp_path, "swimmer", "cpg_amplitude15", "cpg")
     assert [p.name for p in tmp_path.iterdir()] == ["swimmer_cpg_s0.jsonl"]
 
 
