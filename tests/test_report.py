@@ -83,3 +83,17 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
     assert summary["cot"] == (3.0, 6.0)
     assert "Sm at least 5x lower: **met** (10.0x)" in summary["targets"][0]
     assert "at equal or higher return: **missed** (2000.0 vs 4000.0)" in summary["targets"][0]
+
+
+def test_spectrum_figure_names_the_runs_it_lacks(tmp_path):
+    import subprocess
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "spectrum.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--runs", str(tmp_path), "--out", str(tmp_path / "x.png")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 1
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"spectrum.py: no trained model in {tmp_path} for swimmer_cpg__s0, ")
+    assert not (tmp_path / "x.png").exists()
