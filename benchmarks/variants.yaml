@@ -58,12 +58,14 @@ halfcheetah:
   # action noise. log_std -1 puts a standard deviation of 0.37 on every action in [-1, 1], on
   # the CPG's frequency (1 to 8 Hz) a jitter of about 1.3 Hz at every env step.
   cpg_logstd_m2: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-2]}
-  raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
+  # (The raw trials from here to raw_logstd_decay ran against the raw config of their day,
+  # RL Zoo's set with lr 1e-4 and log_std -1, and state it, so that they resolve to what ran.)
+  raw_logstd_m2: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-2]}
   # Temporally correlated exploration for both arms alike (gSDE, Raffin et al. 2022): the noise
   # is a function of the policy's last hidden layer, redrawn every 4 env steps, at RL Zoo's
   # gSDE initial scale (log_std -2 on the exploration matrix).
   cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
-  raw_gsde: {arm: raw, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  raw_gsde: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   # The two ablations that cut the falls, together, with servos half as stiff as cpg_position's
   # (0.8x the joint stiffness) so that they saturate less; and the raw arm's partner trial.
   cpg_position_soft_logstd_m2:
@@ -73,18 +75,22 @@ halfcheetah:
       - "env_kwargs.kp=[192, 144, 96, 144, 96, 48]"
       - "env_kwargs.kd=[19.2, 14.4, 9.6, 14.4, 9.6, 4.8]"
       - ppo.policy_kwargs.log_std_init=-2
-  raw_n1024: {arm: raw, set: [ppo.n_steps=1024]}
+  raw_n1024: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=1024]}
   # The noise on a schedule instead of learned, both arms alike (log_std_schedule): from the
   # configs' -1 down to -2.5 (standard deviation 0.08, the raw arm's learned value at 500k) by
   # 200k steps, then held.
   cpg_logstd_decay: {arm: cpg, set: ["log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"]}
-  raw_logstd_decay: {arm: raw, set: ["log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"]}
-  # Tuning trials of the raw arm. They ran against RL Zoo's HalfCheetah PPO, the raw config of
-  # their day; raw_lr1e4_logstd_m1 won and is now halfcheetah_raw.yaml itself, so these no
-  # longer resolve to what was tried (tuning.jsonl keeps what was).
+  raw_logstd_decay:
+    arm: raw
+    set:
+      - ppo.learning_rate=1.0e-4
+      - ppo.policy_kwargs.log_std_init=-1
+      - "log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"
+  # The first tuning trials of the raw arm, against RL Zoo's HalfCheetah PPO (then and now the
+  # raw config; raw_base and raw_rlzoo are it). raw_lr1e4_logstd_m1 won them at 200k and was
+  # the raw config until the 1M runs, where it reached 3110 against RL Zoo's 5843 (mean of 3
+  # seeds); its benchmark results are kept under its name.
   raw_base: {arm: raw}
-  # RL Zoo's HalfCheetah PPO, the raw arm's config until those trials: its benchmark results
-  # (seeds 0-2 to 200k, seed 0 to 1M) are kept under this name.
   raw_rlzoo: {arm: raw, set: [ppo.learning_rate=2.0633e-5, ppo.policy_kwargs.log_std_init=-2]}
   raw_lr1e4_logstd_m1: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-1]}
   raw_lr3e4_2048: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1, ppo.n_steps=2048, ppo.n_epochs=10, ppo.gamma=0.99, ppo.gae_lambda=0.95]}
@@ -92,21 +98,25 @@ halfcheetah:
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
 
 ant:
-  # The first six trials ran against the configs of their day: ant_raw.yaml was then RL Zoo's
-  # Ant PPO (normalised SB3 defaults), and raw_logstd_m1_lr1e4 won; after the next four,
-  # raw_logstd_m2 and cpg_stiff are ant_raw.yaml and ant_cpg.yaml, so these variants no longer
-  # all resolve to what was tried (tuning.jsonl keeps what was).
-  raw_base: {arm: raw}
+  # The first six trials ran against the configs of their day, and state them: ant_raw.yaml
+  # was RL Zoo's Ant PPO (normalised SB3 defaults: lr 3e-4, log_std 0), ant_cpg.yaml SB3's
+  # defaults with the robot's default servos (kp 60, kd 5). Their hashes in tuning.jsonl
+  # predate the hash's present definition (and the servo gains were then unstated), so they
+  # differ from these; the settings are the same. raw_logstd_m1_lr1e4 won; after the next
+  # four, raw_logstd_m2 and cpg_stiff are ant_raw.yaml and ant_cpg.yaml.
+  raw_base: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
   # RL Zoo's Ant PPO written out (SB3's defaults), the raw arm's config until those trials:
   # its benchmark results (seeds 0-2, up to 1M) are kept under this name.
   raw_rlzoo: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
-  raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
+  raw_logstd_m1: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1]}
   # log_std -1 with lr 1e-4 was the raw arm's config after those trials: its benchmark results
   # (seeds 0-4 to 200k, 0-2 to 1M) are kept under this name.
   raw_logstd_m1_lr1e4: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
-  cpg_base: {arm: cpg}
-  cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
-  cpg_logstd_m1_lr1e4: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
+  cpg_base: {arm: cpg, set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0]}
+  cpg_logstd_m1: {arm: cpg, set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0, ppo.policy_kwargs.log_std_init=-1]}
+  cpg_logstd_m1_lr1e4:
+    arm: cpg
+    set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0, ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]
   # Trials after the 1M plateau (CPG 2199 against raw 2872). The CPG arm's PD servos (kp 60 N m
   # per rad) put at most 36 N m (a quarter of the motors' 150) behind a 0.6 rad target error, and
   # its final policies pin the amplitudes and offsets at their limits: stiffer servos.
@@ -115,7 +125,9 @@ ant:
   # 0-4 to 200k, 0-2 to 1M) are kept under this name.
   cpg_kp60: {arm: cpg, set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0]}
   # Temporally correlated exploration (gSDE), both arms alike, as on HalfCheetah.
-  cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
-  raw_gsde: {arm: raw, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  cpg_gsde:
+    arm: cpg
+    set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]
+  raw_gsde: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   # The raw arm's partner trial of cpg_stiff: a smaller initial noise.
   raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}

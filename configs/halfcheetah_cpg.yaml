@@ -1,6 +1,7 @@
 # HalfCheetah-v5 under CPG control (torque mode). PPO: RL Baselines3 Zoo's HalfCheetah set with
-# a 5x larger learning rate and a larger initial action noise, the same settings as the raw twin
-# (configs/halfcheetah_raw.yaml); faster CPG rates and a gait frequency of 1 to 8 Hz. With RL
+# a 5x larger learning rate and a larger initial action noise (the raw twin's best tuning trial
+# at 200k, whose 1M results are variant raw_lr1e4_logstd_m1); faster CPG rates and a gait
+# frequency of 1 to 8 Hz. With RL
 # Zoo's settings unchanged, CPG-PPO stayed near its starting gait (1088 at 200k); with
 # frequencies up to 4 Hz it learned slower and its policies pinned the frequency at 4 Hz
 # (docs/benchmarks.md).
