@@ -40,7 +40,7 @@ EPISODE_KEYS = (
     "saturated_fraction",
     "cost_of_transport",
 )
-SM_SPLIT_HZ = 10.0  # above every gait frequency the robots use: what is left is not the gait
+SM_SPLIT_HZ = 10.0  # above every gait frequency the robots use (the JSON key names it)
 
 
 class Policy(Protocol):
