@@ -163,7 +163,10 @@ def pin(out: Path, robot: str, source: str, target: str) -> None:
     def renamed(path: Path) -> Path:
         return path.with_name(path.name.replace(f"{robot}_{source}_", f"{robot}_{target}_", 1))
 
-    files = sorted(out.glob(f"{robot}_{source}_s*.jsonl"))
+    # Exactly <robot>_<source>_s<seed>.jsonl: the glob alone would also take a variant whose
+    # name starts with source + "_s" (cpg_stiff's files for cpg).
+    files = [p for p in sorted(out.glob(f"{robot}_{source}_s*.jsonl"))
+             if p.stem.removeprefix(f"{robot}_{source}_s").isdigit()]  # fmt: skip
     finals = [p for p in sorted(out.glob(f"final/{robot}_{source}__s*.json"))
               if split_run_name(p.stem) is not None]  # fmt: skip
     runs = [p for p in sorted((out / "runs").glob(f"{robot}_{source}__s*"))

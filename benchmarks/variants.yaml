@@ -100,10 +100,10 @@ halfcheetah:
 ant:
   # The first six trials ran against the configs of their day, and state them: ant_raw.yaml
   # was RL Zoo's Ant PPO (normalised SB3 defaults: lr 3e-4, log_std 0), ant_cpg.yaml SB3's
-  # defaults with the robot's default servos (kp 60, kd 5). Their hashes in tuning.jsonl
-  # predate the hash's present definition (and the servo gains were then unstated), so they
-  # differ from these; the settings are the same. raw_logstd_m1_lr1e4 won; after the next
-  # four, raw_logstd_m2 and cpg_stiff are ant_raw.yaml and ant_cpg.yaml.
+  # defaults with the robot's default servos (kp 60, kd 5). Those configs left these keys at
+  # their defaults, unstated, and config_sha hashes the keys as written, so the hashes logged
+  # in tuning.jsonl differ from these; the settings are the same. raw_logstd_m1_lr1e4 won;
+  # after the next four, raw_logstd_m2 and cpg_stiff are ant_raw.yaml and ant_cpg.yaml.
   raw_base: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
   # RL Zoo's Ant PPO written out (SB3's defaults), the raw arm's config until those trials:
   # its benchmark results (seeds 0-2, up to 1M) are kept under this name.

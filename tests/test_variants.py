@@ -45,7 +45,9 @@ def test_every_committed_result_is_of_its_variants_current_config():
         assert not stale, f"{path.name}: checkpoints {stale} are not of the current config"
         checked += 1
     for path in sorted(out.glob("final/*.json")):
-        robot, variant, _ = learning.split_run_name(path.stem)
+        parts = learning.split_run_name(path.stem)
+        assert parts is not None, f"{path.name} is not named <robot>_<variant>__s<seed>"
+        robot, variant, _ = parts
         sha = learning.config_sha(learning.variant_config(robot, variant, 0, 1))
         assert json.loads(path.read_text()).get("config_sha") == sha, path.name
         checked += 1
@@ -85,6 +87,7 @@ def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_pat
     record = {"robot": "swimmer", "variant": "cpg", "seed": 0, "checkpoint": 50000}
     (tmp_path / "swimmer_cpg_s0.jsonl").write_text(json.dumps({**record, "config_sha": old}) + "\n")
     (tmp_path / "swimmer5_cpg_s0.jsonl").write_text("{}\n")  # another robot: untouched
+    (tmp_path / "swimmer_cpg_stiff_s0.jsonl").write_text("{}\n")  # another variant: untouched
     (tmp_path / "final").mkdir()
     (tmp_path / "final" / "swimmer_cpg__s0.json").write_text(json.dumps({"config_sha": old}))
     (tmp_path / "runs" / "swimmer_cpg__s0").mkdir(parents=True)
@@ -93,7 +96,8 @@ def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_pat
     pinned = learning.read_results(tmp_path / "swimmer_cpg_amplitude15_s0.jsonl")
     assert pinned == [{**record, "variant": "cpg_amplitude15", "config_sha": old}]
     assert sorted(p.name for p in tmp_path.glob("*.jsonl")) == [
-        "swimmer5_cpg_s0.jsonl", "swimmer_cpg_amplitude15_s0.jsonl"]  # fmt: skip
+        "swimmer5_cpg_s0.jsonl", "swimmer_cpg_amplitude15_s0.jsonl",
+        "swimmer_cpg_stiff_s0.jsonl"]  # fmt: skip
     assert [p.name for p in (tmp_path / "final").iterdir()] == ["swimmer_cpg_amplitude15__s0.json"]
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
         "swimmer_cpg__s0__stale_1", "swimmer_cpg_amplitude15__s0"]  # fmt: skip
