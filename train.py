@@ -36,7 +36,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override any config value, e.g. --set ppo.learning_rate=3e-4 (repeatable)",
+        help="override any config value, e.g. --set ppo.learning_rate=3e-4, or remove a key of a "
+        "section, e.g. --set ~env_kwargs.kp (repeatable)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     rllib = parser.add_argument_group("backend rllib")

@@ -168,8 +168,15 @@ def merge(base: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:
 
 
 def apply_overrides(config: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
-    """Apply ``a.b=value`` strings (values parsed as YAML) to ``config`` in place."""
+    """Apply ``a.b=value`` strings (values parsed as YAML) to ``config`` in place.
+
+    ``~a.b`` removes key ``b`` of section ``a`` (Hydra's syntax), so that a keyword goes back
+    to its default: the env's or PPO's.
+    """
     for item in overrides:
+        if item.startswith("~"):
+            _remove(config, item)
+            continue
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise ConfigError(f"--set takes key=value, got {item!r}")
@@ -185,6 +192,24 @@ def apply_overrides(config: dict[str, Any], overrides: Iterable[str]) -> dict[st
         config.clear()
         config.update(merged)
     return config
+
+
+def _remove(config: dict[str, Any], item: str) -> None:
+    key = item[1:]
+    parts = key.split(".")
+    if "=" in key or len(parts) < 2 or not all(parts):
+        raise ConfigError(
+            f"--set ~KEY removes a key of a section (e.g. ~env_kwargs.kp), got {item!r}"
+        )
+    node: Any = config
+    for depth, part in enumerate(parts[:-1]):
+        node = node.get(part) if isinstance(node, dict) else None
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {item}: {'.'.join(parts[: depth + 1])} is not a section")
+    if parts[-1] not in node:
+        present = ", ".join(node) or "none"
+        raise ConfigError(f"--set {item}: {key} is not set (keys set there: {present})")
+    del node[parts[-1]]
 
 
 def _number(name: str, value: Any, kind: type) -> float | int:

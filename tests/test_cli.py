@@ -172,6 +172,17 @@ def test_video_uses_the_tracking_camera_by_default(tmp_path):
 
 
 @pytest.mark.slow
+def test_removing_a_key_gives_the_config_without_it(tmp_path):
+    from agents.config import load_config
+
+    plain = write(tmp_path, "env_kwargs: {mu: 5.0}\nppo: {n_steps: 64, batch_size: 64}\n")
+    stated = tmp_path / "stated.yaml"
+    stated.write_text("env_kwargs: {mu: 5.0, mode: position, kp: 200}\nppo: {n_steps: 64}\n")
+    removed = load_config(stated, ["~env_kwargs.mode", "~env_kwargs.kp", "ppo.batch_size=64"])
+    assert removed == load_config(plain)
+    assert "kp" not in removed["env_kwargs"] and removed["env_kwargs"]["mu"] == 5.0
+
+
 def test_resume_continues_the_same_run(tmp_path):
     import pickle
 
@@ -365,6 +376,18 @@ BAD_TRAIN = [
     (lambda p: [str(write(p, "env_id: cpg_env/Snake-v0\n"))], "unknown env_id 'cpg_env/Snake-v0'"),
     (lambda p: [str(write(p, "vec_env: threads\n"))], "vec_env must be one of dummy, subproc"),
     (lambda p: [str(write(p, "")), "--set", "seed"], "--set takes key=value, got 'seed'"),
+    (
+        lambda p: [str(write(p, "")), "--set", "~seed"],
+        "--set ~KEY removes a key of a section (e.g. ~env_kwargs.kp), got '~seed'",
+    ),  # fmt: skip
+    (
+        lambda p: [str(write(p, "env_kwargs: {mu: 5.0}\n")), "--set", "~env_kwargs.kp"],
+        "--set ~env_kwargs.kp: env_kwargs.kp is not set (keys set there: mu)",
+    ),  # fmt: skip
+    (
+        lambda p: [str(write(p, "")), "--set", "~seed.x"],
+        "--set ~seed.x: seed is not a section",
+    ),  # fmt: skip
     (
         lambda p: [str(write(p, "")), "--set", "ppo.policy_kwargs.activation_fn=swish"],
         "activation_fn must be one of",
