@@ -99,24 +99,25 @@ halfcheetah:
 
 ant:
   # The first six trials ran against the configs of their day, and state them: ant_raw.yaml
-  # was RL Zoo's Ant PPO (normalised SB3 defaults: lr 3e-4, log_std 0), ant_cpg.yaml SB3's
-  # defaults with the robot's default servos (kp 60, kd 5). Those configs left these keys at
-  # their defaults, unstated, and config_sha hashes the keys as written, so the hashes logged
-  # in tuning.jsonl differ from these; the settings are the same. raw_logstd_m1_lr1e4 won;
-  # after the next four, raw_logstd_m2 and cpg_stiff are ant_raw.yaml and ant_cpg.yaml.
-  raw_base: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
+  # was RL Zoo's Ant PPO (SB3's defaults, normalised), ant_cpg.yaml SB3's defaults with the
+  # robot's default servos. Those configs left the keys below unstated, so the trials remove
+  # them (~KEY gives a key back its default) and resolve to the hashes logged in tuning.jsonl;
+  # cpg_logstd_m1_lr1e4 alone ran before config_sha hashed only the learning keys, and its logged
+  # hash is of that definition. raw_logstd_m1_lr1e4 won; after the next four, raw_logstd_m2 and
+  # cpg_stiff are ant_raw.yaml and ant_cpg.yaml.
+  raw_base: {arm: raw, set: [~ppo.learning_rate, ~ppo.policy_kwargs]}
   # RL Zoo's Ant PPO written out (SB3's defaults), the raw arm's config until those trials:
   # its benchmark results (seeds 0-2, up to 1M) are kept under this name.
   raw_rlzoo: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=0.0]}
-  raw_logstd_m1: {arm: raw, set: [ppo.learning_rate=3.0e-4, ppo.policy_kwargs.log_std_init=-1]}
+  raw_logstd_m1: {arm: raw, set: [~ppo.learning_rate, ppo.policy_kwargs.log_std_init=-1]}
   # log_std -1 with lr 1e-4 was the raw arm's config after those trials: its benchmark results
   # (seeds 0-4 to 200k, 0-2 to 1M) are kept under this name.
   raw_logstd_m1_lr1e4: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]}
-  cpg_base: {arm: cpg, set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0]}
-  cpg_logstd_m1: {arm: cpg, set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0, ppo.policy_kwargs.log_std_init=-1]}
+  cpg_base: {arm: cpg, set: [~env_kwargs.kp, ~env_kwargs.kd]}
+  cpg_logstd_m1: {arm: cpg, set: [~env_kwargs.kp, ~env_kwargs.kd, ppo.policy_kwargs.log_std_init=-1]}
   cpg_logstd_m1_lr1e4:
     arm: cpg
-    set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0, ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]
+    set: [~env_kwargs.kp, ~env_kwargs.kd, ppo.policy_kwargs.log_std_init=-1, ppo.learning_rate=1.0e-4]
   # Trials after the 1M plateau (CPG 2199 against raw 2872). The CPG arm's PD servos (kp 60 N m
   # per rad) put at most 36 N m (a quarter of the motors' 150) behind a 0.6 rad target error, and
   # its final policies pin the amplitudes and offsets at their limits: stiffer servos.
@@ -127,7 +128,7 @@ ant:
   # Temporally correlated exploration (gSDE), both arms alike, as on HalfCheetah.
   cpg_gsde:
     arm: cpg
-    set: [env_kwargs.kp=60.0, env_kwargs.kd=5.0, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]
+    set: [~env_kwargs.kp, ~env_kwargs.kd, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]
   raw_gsde: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   # The raw arm's partner trial of cpg_stiff: a smaller initial noise.
   raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}

@@ -54,6 +54,27 @@ def test_every_committed_result_is_of_its_variants_current_config():
     assert checked > 0
 
 
+# Logged before config_sha hashed only the learning keys; its settings are its variant's.
+OLDER_HASH = {("ant", "cpg_logstd_m1_lr1e4")}
+
+
+def test_every_logged_tuning_trial_resolves_to_its_variant():
+    # A trial's variant must say what ran, so the log can be checked: each variant still defined
+    # resolves to the hash logged with its trial (the oldest trials, scored otherwise, are history
+    # under hist_* names without a definition).
+    log = learning.read_results(learning.ROOT / "benchmarks" / "results" / "tuning.jsonl")
+    checked = 0
+    for trial in log:
+        robot, variant = trial["robot"], trial["variant"]
+        if variant not in learning.read_variants().get(robot, {}) or (robot, variant) in OLDER_HASH:
+            assert variant.startswith("hist_") or (robot, variant) in OLDER_HASH, variant
+            continue
+        sha = learning.config_sha(learning.variant_config(robot, variant, trial["seed"], 1))
+        assert sha == trial["config_sha"], f"{robot} {variant}: resolves to {sha}"
+        checked += 1
+    assert checked >= 30
+
+
 def test_run_dirs_that_cannot_be_continued_are_moved_aside(tmp_path):
     import yaml
 
