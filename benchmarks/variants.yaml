@@ -25,48 +25,45 @@ swimmer:
   raw_net256: {arm: raw, set: ["ppo.policy_kwargs.net_arch=[256, 256]"]}
 
 halfcheetah:
+  # The CPG arm's config was torque mode until the 1M runs; its results are kept as cpg_torque.
+  # The CPG trials and ablations that ran on it state it: ~KEY removes position mode's keys
+  # (mode, kp, kd), which gives back torque mode, so that they resolve to what ran.
+  cpg_torque: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd]}
   # Ablations of the CPG arm (run on the benchmark seeds, results under their own names):
   # which part of the CPG layer costs HalfCheetah its return.
-  cpg_per_channel_freq: {arm: cpg, set: [env_kwargs.per_channel_frequency=true]}
-  cpg_uncoupled: {arm: cpg, set: ["env_kwargs.coupling=[]", env_kwargs.per_channel_frequency=true]}
-  cpg_default_rates: {arm: cpg, set: [env_kwargs.mu=2.0, env_kwargs.a=10.0]}
-  cpg_fast_rates: {arm: cpg, set: [env_kwargs.mu=10.0, env_kwargs.a=40.0]}
-  cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
+  cpg_per_channel_freq: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, env_kwargs.per_channel_frequency=true]}
+  cpg_uncoupled: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "env_kwargs.coupling=[]", env_kwargs.per_channel_frequency=true]}
+  cpg_default_rates: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, env_kwargs.mu=2.0, env_kwargs.a=10.0]}
+  cpg_fast_rates: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, env_kwargs.mu=10.0, env_kwargs.a=40.0]}
+  cpg_fast_offsets: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, env_kwargs.b=80.0]}
   # The CPG arm's config until the frequency trials: gait frequency 1 to 4 Hz. Its benchmark
   # results (seeds 0-2 to 200k, seed 0 to 1M) are kept under this name.
-  cpg_freq4: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 4.0}"]}
+  cpg_freq4: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "env_kwargs.frequency={low: 1.0, high: 4.0}"]}
   # Two ablations run on the 1-4 Hz config (seed 0), kept under these names.
   cpg_freq4_per_channel_freq:
     arm: cpg
-    set: ["env_kwargs.frequency={low: 1.0, high: 4.0}", env_kwargs.per_channel_frequency=true]
-  cpg_freq4_fast_offsets: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 4.0}", env_kwargs.b=80.0]}
+    set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "env_kwargs.frequency={low: 1.0, high: 4.0}", env_kwargs.per_channel_frequency=true]
+  cpg_freq4_fast_offsets: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "env_kwargs.frequency={low: 1.0, high: 4.0}", env_kwargs.b=80.0]}
   # A gait frequency range up to 8 Hz (then 1 to 4 Hz; since the frequency trials, the config).
-  cpg_freq_high: {arm: cpg, set: ["env_kwargs.frequency={low: 1.0, high: 8.0}"]}
+  cpg_freq_high: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "env_kwargs.frequency={low: 1.0, high: 8.0}"]}
   # And amplitudes up to twice the half control range: the actuator clips the sine into a
   # near-square wave, the bang-bang shape the raw policies learn.
   cpg_freq_high_amp2:
     arm: cpg
-    set: ["env_kwargs.frequency={low: 1.0, high: 8.0}", "env_kwargs.amplitude={low: 0.0, high: 2.0}"]
-  # Position mode with the best PD gains of the open-loop search (1.6x the joint stiffness).
-  cpg_position:
-    arm: cpg
-    set:
-      - env_kwargs.mode=position
-      - "env_kwargs.kp=[388, 291, 194, 291, 194, 97]"
-      - "env_kwargs.kd=[38.8, 29.1, 19.4, 29.1, 19.4, 9.7]"
+    set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "env_kwargs.frequency={low: 1.0, high: 8.0}", "env_kwargs.amplitude={low: 0.0, high: 2.0}"]
   # The same change to both arms' configs (their PPO settings are the same): a smaller initial
   # action noise. log_std -1 puts a standard deviation of 0.37 on every action in [-1, 1], on
   # the CPG's frequency (1 to 8 Hz) a jitter of about 1.3 Hz at every env step.
-  cpg_logstd_m2: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-2]}
+  cpg_logstd_m2: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, ppo.policy_kwargs.log_std_init=-2]}
   # (The raw trials from here to raw_logstd_decay ran against the raw config of their day,
   # RL Zoo's set with lr 1e-4 and log_std -1, and state it, so that they resolve to what ran.)
   raw_logstd_m2: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.policy_kwargs.log_std_init=-2]}
   # Temporally correlated exploration for both arms alike (gSDE, Raffin et al. 2022): the noise
   # is a function of the policy's last hidden layer, redrawn every 4 env steps, at RL Zoo's
   # gSDE initial scale (log_std -2 on the exploration matrix).
-  cpg_gsde: {arm: cpg, set: [ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
+  cpg_gsde: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   raw_gsde: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
-  # The two ablations that cut the falls, together, with servos half as stiff as cpg_position's
+  # The two ablations that cut the falls, together, with servos half as stiff as the config's
   # (0.8x the joint stiffness) so that they saturate less; and the raw arm's partner trial.
   cpg_position_soft_logstd_m2:
     arm: cpg
@@ -79,7 +76,7 @@ halfcheetah:
   # The noise on a schedule instead of learned, both arms alike (log_std_schedule): from the
   # configs' -1 down to -2.5 (standard deviation 0.08, the raw arm's learned value at 500k) by
   # 200k steps, then held.
-  cpg_logstd_decay: {arm: cpg, set: ["log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"]}
+  cpg_logstd_decay: {arm: cpg, set: [~env_kwargs.mode, ~env_kwargs.kp, ~env_kwargs.kd, "log_std_schedule={start: -1.0, end: -2.5, steps: 200000}"]}
   raw_logstd_decay:
     arm: raw
     set:

@@ -1,15 +1,20 @@
-# HalfCheetah-v5 under CPG control (torque mode). PPO: RL Baselines3 Zoo's HalfCheetah set with
-# a 5x larger learning rate and a larger initial action noise (the raw twin's best tuning trial
-# at 200k, whose 1M results are variant raw_lr1e4_logstd_m1); faster CPG rates and a gait
-# frequency of 1 to 8 Hz. With RL
-# Zoo's settings unchanged, CPG-PPO stayed near its starting gait (1088 at 200k); with
-# frequencies up to 4 Hz it learned slower and its policies pinned the frequency at 4 Hz
-# (docs/benchmarks.md).
+# HalfCheetah-v5 under CPG control, in position mode: PD servos track the CPG's joint targets
+# (kp 1.6x the joint stiffness, the best gains of the open-loop search; kd a tenth of kp). It
+# replaced torque mode (variant cpg_torque) after the 1M runs, by the rule that chose the raw
+# twin's config again: the higher mean return at 1M on the benchmark seeds (4046 against 3536,
+# seeds 0-2). Torque-mode policies turned the cheetah over in most episodes; position mode
+# never did (docs/benchmarks.md).
+# PPO: RL Baselines3 Zoo's HalfCheetah set with a 5x larger learning rate and a larger initial
+# action noise (the raw twin's best tuning trial at 200k); faster CPG rates and a gait frequency
+# of 1 to 8 Hz.
 env_id: cpg_env/HalfCheetah-v0
 env_kwargs:
   mu: 5.0
   a: 20.0
   frequency: {low: 1.0, high: 8.0}
+  mode: position
+  kp: [388, 291, 194, 291, 194, 97]
+  kd: [38.8, 29.1, 19.4, 29.1, 19.4, 9.7]
 n_envs: 1
 normalize: true
 total_timesteps: 1000000
