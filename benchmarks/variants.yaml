@@ -1,7 +1,8 @@
 # Tuning trials and ablations of the learning benchmark (benchmarks/learning.py).
 #
 # A variant is one of the shipped configs, configs/<robot>_<arm>.yaml with arm cpg or raw,
-# with train.py-style overrides (`set`). Results of variant V go to
+# with train.py-style overrides (`set`: KEY=VALUE sets a key, ~KEY removes one, which gives it
+# back its default). Results of variant V go to
 # benchmarks/results/<robot>_<V>_s<seed>.jsonl, or under results/tuning/ for --tune trials.
 # The tuning protocol (docs/benchmarks.md): every arm of a robot gets the same number of
 # trials at the same budget (200k steps, seed 100, fresh 10-episode evaluation); the best
