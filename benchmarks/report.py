@@ -24,6 +24,7 @@ import numpy as np
 
 from benchmarks.learning import (
     ARMS,
+    CHECKPOINTS,
     ROBOT_KEYS,
     config_sha,
     is_current_final,
@@ -193,6 +194,19 @@ def robot_section(out: Path, robot: str, targets: list[str]) -> tuple[list[str],
     return lines, summary
 
 
+def _budgets(finals: list[dict[str, Any]]) -> str:
+    """How many runs ended at which checkpoint, e.g. ``3 at 1M and 2 at 200k``."""
+    counts: dict[int, int] = {}
+    for f in finals:  # a run trains a little past its checkpoint (whole rollouts)
+        step = min(CHECKPOINTS, key=lambda c: abs(c - f["timesteps"]))
+        counts[step] = counts.get(step, 0) + 1
+    return " and ".join(f"{n} at {_steps(s)}" for s, n in sorted(counts.items(), reverse=True))
+
+
+def _steps(step: int) -> str:
+    return f"{step // 1_000_000}M" if step % 1_000_000 == 0 else f"{step // 1000}k"
+
+
 def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[str]:
     finals = {arm: final_metrics(out, robot, arm) for arm in ARMS}
     if not (finals["cpg"] and finals["raw"]):
@@ -220,8 +234,9 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
     mean = {arm: {k: float(np.mean([f[k] for f in finals[arm]])) for k, *_ in keys} for arm in ARMS}
     lines = [
         "",
-        f"Final policies (mean over {len(finals['cpg'])} CPG and {len(finals['raw'])} raw runs, "
-        "10 episodes each; commands are the applied actuator forces at physics rate):",
+        f"Final policies (the last model of each run, CPG {_budgets(finals['cpg'])}, raw "
+        f"{_budgets(finals['raw'])}; means over runs of 10 episodes each; commands are the "
+        "applied actuator forces at physics rate):",
         "",
         "| | " + " | ".join(label for _, label, _ in keys) + " |",
         "| --- |" + " ---: |" * len(keys),

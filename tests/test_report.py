@@ -51,7 +51,7 @@ def _final(out, robot, arm, seed, **numbers):
 
 
 def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_path):
-    common = {"mean_command_jerk": 0.01, "mean_max_command_jump": 0.1}
+    common = {"mean_command_jerk": 0.01, "mean_max_command_jump": 0.1, "timesteps": 1_000_448}
     _final(tmp_path, "halfcheetah", "cpg", 0, mean_return=3000.0, mean_smoothness_sm=0.01,
            mean_smoothness_sm_above_10hz=0.004, mean_saturated_fraction=0.1,
            mean_cost_of_transport=2.0, flipped_fraction=1.0, **common)  # fmt: skip
@@ -60,7 +60,8 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
            mean_cost_of_transport=4.0, flipped_fraction=0.0, **common)  # fmt: skip
     _final(tmp_path, "halfcheetah", "raw", 0, mean_return=4000.0, mean_smoothness_sm=0.2,
            mean_smoothness_sm_above_10hz=0.15, mean_saturated_fraction=0.9,
-           mean_cost_of_transport=6.0, flipped_fraction=0.1, **common)  # fmt: skip
+           mean_cost_of_transport=6.0, flipped_fraction=0.1,
+           **{**common, "timesteps": 200_192})  # fmt: skip
     # a final without today's metrics (written before they were added) is left out
     _final(tmp_path, "halfcheetah", "raw", 2, mean_return=0.0, mean_smoothness_sm=1.0,
            mean_cost_of_transport=1.0, flipped_fraction=1.0, **common)  # fmt: skip
@@ -74,6 +75,7 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
     summary = {}
     lines = report._smoothness_lines(tmp_path, "halfcheetah", summary)
     table = [line for line in lines if line.startswith("|")]
+    assert "the last model of each run, CPG 2 at 1M, raw 1 at 200k;" in lines[1]
     assert len({line.count("|") for line in table}) == 1  # every row has the header's cells
     # Sm 0.02, of it 0.005 above 10 Hz and 0.015 up to 10 Hz; forces at limit 20 %
     assert table[2].split("|")[2:] == [" 2000.0 ", " 0.02 ", " 0.015 ", " 0.005 ", " 0.01 ",
