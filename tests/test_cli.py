@@ -171,7 +171,6 @@ def test_video_uses_the_tracking_camera_by_default(tmp_path):
     np.testing.assert_array_equal(frames[None][2], frames["track"][2])
 
 
-@pytest.mark.slow
 def test_removing_a_key_gives_the_config_without_it(tmp_path):
     from agents.config import load_config
 
@@ -183,6 +182,7 @@ def test_removing_a_key_gives_the_config_without_it(tmp_path):
     assert "kp" not in removed["env_kwargs"] and removed["env_kwargs"]["mu"] == 5.0
 
 
+@pytest.mark.slow
 def test_resume_continues_the_same_run(tmp_path):
     import pickle
 

@@ -63,11 +63,14 @@ def test_every_logged_tuning_trial_resolves_to_its_variant():
     # resolves to the hash logged with its trial (the oldest trials, scored otherwise, are history
     # under hist_* names without a definition).
     log = learning.read_results(learning.ROOT / "benchmarks" / "results" / "tuning.jsonl")
+    variants = learning.read_variants()
     checked = 0
     for trial in log:
         robot, variant = trial["robot"], trial["variant"]
-        if variant not in learning.read_variants().get(robot, {}) or (robot, variant) in OLDER_HASH:
-            assert variant.startswith("hist_") or (robot, variant) in OLDER_HASH, variant
+        if (robot, variant) in OLDER_HASH:
+            continue
+        if variant not in variants.get(robot, {}):
+            assert variant.startswith("hist_"), f"{robot} {variant}: logged, but not defined"
             continue
         sha = learning.config_sha(learning.variant_config(robot, variant, trial["seed"], 1))
         assert sha == trial["config_sha"], f"{robot} {variant}: resolves to {sha}"
