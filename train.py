@@ -2,34 +2,51 @@
 
     python train.py configs/swimmer_cpg.yaml [--total-timesteps N] [--seed S] [--n-envs K]
         [--run-dir DIR] [--device cpu|cuda|auto] [--set ppo.learning_rate=3e-4 ...]
-    python train.py --resume RUN_DIR [--total-timesteps N]
+    python train.py --resume RUN_DIR [--total-timesteps N] [--torch-threads T]
     python train.py configs/swimmer_cpg_rllib.yaml [--ray-address ADDR] [--num-env-runners K]
         [--envs-per-runner E] ...   (backend rllib: RLlib PPO, on a Ray cluster or locally)
 
 Writes everything into the run directory (default runs/<config>__s<seed>__<timestamp>/) and
 prints a one-line summary. Ctrl-C saves the model and its statistics; --resume continues.
+torch computes on one thread unless --torch-threads says otherwise (agents.threads: its
+default of one per core collapses on cores that other jobs share). A progress bar runs on a
+terminal; elsewhere (a batch job's log) a progress line is printed every 30 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from agents.config import ConfigError, apply_overrides, load_config, load_run_config, validate
+from agents.progress import DEFAULT_EVERY_S
 from agents.rllib_backend import RunError
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description="Train PPO on a cpg_env robot from a config.")
     parser.add_argument("config", nargs="?", type=Path, help="YAML config (see configs/)")
-    parser.add_argument("--total-timesteps", type=int)
-    parser.add_argument("--seed", type=int)
-    parser.add_argument("--n-envs", type=int)
-    parser.add_argument("--run-dir", type=Path, help="exactly this run directory")
-    parser.add_argument("--device", choices=("cpu", "cuda", "auto"))
+    parser.add_argument(
+        "--total-timesteps", type=int, metavar="N", help="env steps to train, summed over envs "
+        "(config total_timesteps); with --resume, the new total",
+    )  # fmt: skip
+    parser.add_argument("--seed", type=int, metavar="S", help="seed of everything (config seed)")
+    parser.add_argument("--n-envs", type=int, metavar="K", help="parallel envs (config n_envs)")
+    parser.add_argument(
+        "--run-dir", type=Path, help="exactly this run directory (default "
+        "runs/<config>__s<seed>__<timestamp>/)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--device", choices=("cpu", "cuda", "auto"), help="where torch trains (config device)"
+    )
+    parser.add_argument(
+        "--torch-threads", type=_count, metavar="T", help="torch CPU threads (config "
+        "torch_threads, default 1; 0: torch's default, one per core); may change on --resume",
+    )  # fmt: skip
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run")
     parser.add_argument(
         "--set",
@@ -39,7 +56,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="override any config value, e.g. --set ppo.learning_rate=3e-4, or remove a key of a "
         "section, e.g. --set ~env_kwargs.kp (repeatable)",
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar and no progress lines"
+    )
+    parser.add_argument(
+        "--progress-every", type=_seconds, default=DEFAULT_EVERY_S, metavar="SECONDS",
+        help="where output is not a terminal, a progress line at most this often "
+        f"(default {DEFAULT_EVERY_S:.0f}; 0: after every rollout)",
+    )  # fmt: skip
     rllib = parser.add_argument_group("backend rllib")
     rllib.add_argument(
         "--ray-address", metavar="ADDR", help="join this Ray cluster (default: RAY_ADDRESS; "
@@ -50,8 +74,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if (args.config is None) == (args.resume is None):
         parser.error("give a CONFIG to start a run, or --resume RUN_DIR to continue one")
-    if args.resume is not None and (args.set or args.seed is not None or args.n_envs):
-        parser.error("--resume continues a run as configured; only --total-timesteps may change")
+    if args.resume is not None and (
+        args.set or args.seed is not None or args.n_envs or args.device is not None
+    ):
+        parser.error(
+            "--resume continues a run as configured; only --total-timesteps and "
+            "--torch-threads may change"
+        )
     return args
 
 
@@ -62,6 +91,16 @@ def _count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not value >= 0:  # NaN too
+        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0, got {text!r}")
     return value
 
 
@@ -121,6 +160,7 @@ def start_config(args: argparse.Namespace) -> dict[str, Any]:
         "seed": args.seed,
         "n_envs": args.n_envs,
         "device": args.device,
+        "torch_threads": args.torch_threads,
     }
     overrides = [f"{k}={v}" for k, v in cli.items() if v is not None]
     overrides += [f"rllib.{k}={v}" for k, v in fanout(args).items()]
@@ -142,7 +182,9 @@ def start(args: argparse.Namespace) -> dict[str, Any]:
         )
     from agents.training import start_run
 
-    return start_run(config, run_dir, progress_bar=not args.no_progress)
+    return start_run(
+        config, run_dir, progress_bar=not args.no_progress, progress_every_s=args.progress_every
+    )
 
 
 def resume(args: argparse.Namespace) -> dict[str, Any]:
@@ -155,13 +197,18 @@ def resume(args: argparse.Namespace) -> dict[str, Any]:
             args.resume,
             total_timesteps=args.total_timesteps,
             overrides=fanout(args),
+            torch_threads=args.torch_threads,
             ray_address=args.ray_address,
             progress_bar=not args.no_progress,
         )
     from agents.training import resume_run
 
     return resume_run(
-        args.resume, total_timesteps=args.total_timesteps, progress_bar=not args.no_progress
+        args.resume,
+        total_timesteps=args.total_timesteps,
+        torch_threads=args.torch_threads,
+        progress_bar=not args.no_progress,
+        progress_every_s=args.progress_every,
     )
 
 

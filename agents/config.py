@@ -45,6 +45,9 @@ def default_config() -> dict[str, Any]:
         "total_timesteps": 200_000,
         "seed": 0,
         "device": "cpu",  # cpu | cuda | auto
+        # torch's CPU threads (agents.threads): 1 stays fast on cores that other jobs share;
+        # 0 is torch's own default, one per core
+        "torch_threads": 1,
         "backend": "sb3",  # sb3 (Stable-Baselines3) | rllib (Ray RLlib)
         "ppo": {},  # any PPO argument by its SB3 name, e.g. learning_rate, n_steps
         # Exploration noise on a schedule instead of learned (SB3): {start, end, steps}, the
@@ -76,9 +79,9 @@ def ppo_parameters() -> dict[str, inspect.Parameter]:
 
 
 def section_keys(section: str) -> tuple[str, ...] | None:
-    """The keys a section of the config may hold (``None``: any, as ``env_kwargs``)."""
-    if section == "ppo":
-        return tuple(ppo_parameters())
+    """The keys a section of the config may hold, as far as known without importing a trainer
+    (``None``: any, as ``env_kwargs``; ``ppo`` and ``rllib`` are checked last by
+    :func:`validate`, against Stable-Baselines3's and RLlib's signatures)."""
     return {
         "normalize_kwargs": ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"),
         "eval": ("freq", "episodes"),
@@ -170,8 +173,10 @@ def merge(base: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:
 def apply_overrides(config: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
     """Apply ``a.b=value`` strings (values parsed as YAML) to ``config`` in place.
 
-    ``~a.b`` removes key ``b`` of section ``a`` (Hydra's syntax), so that a keyword goes back
-    to its default: the env's or PPO's.
+    A mapping merges into a section (``env_kwargs={kp: 200}`` sets one keyword and keeps the
+    others); an empty one, ``a={}``, empties the section. ``~a.b`` removes key ``b`` of
+    section ``a`` (Hydra's syntax), so that a keyword goes back to its default: the env's or
+    PPO's.
     """
     for item in overrides:
         if item.startswith("~"):
@@ -185,13 +190,33 @@ def apply_overrides(config: dict[str, Any], overrides: Iterable[str]) -> dict[st
         except yaml.YAMLError:
             raise ConfigError(f"--set {key}: cannot parse value {text!r}") from None
         parts = key.split(".")
-        data: Any = value
-        for part in reversed(parts[1:]):
-            data = {part: data}
-        merged = merge(config, {parts[0]: data})
+        if value == {}:
+            _clear(config, parts)
+            continue
+        merged = merge(config, _nested(parts, value))
         config.clear()
         config.update(merged)
     return config
+
+
+def _clear(config: dict[str, Any], parts: list[str]) -> None:
+    """``--set a.b={}``: the mapping at ``a.b`` emptied (merging ``{}`` would keep it)."""
+    merged = merge(config, _nested(parts, {}))  # sets it where absent; unknown keys stop here
+    node: Any = merged
+    for part in parts[:-1]:
+        node = node[part]
+    if isinstance(node.get(parts[-1]), dict):
+        node[parts[-1]] = {}
+    config.clear()
+    config.update(merged)
+
+
+def _nested(parts: list[str], value: Any) -> dict[str, Any]:
+    """``{a: {b: value}}`` of ``parts`` ``[a, b]``."""
+    data: Any = value
+    for part in reversed(parts[1:]):
+        data = {part: data}
+    return {parts[0]: data}
 
 
 def _remove(config: dict[str, Any], item: str) -> None:
@@ -238,12 +263,22 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     for key in ("n_envs", "total_timesteps", "checkpoint_freq"):
         if config[key] < 1:
             raise ConfigError(f"{key} must be >= 1, got {config[key]}")
+    if config["torch_threads"] < 0:
+        raise ConfigError(
+            f"torch_threads must be >= 0 (0: torch's default), got {config['torch_threads']}"
+        )
+    missing = [sub for sub in ("freq", "episodes") if sub not in config["eval"]]
+    if missing:
+        raise ConfigError(f"eval needs freq and episodes, got {config['eval']!r}")
     for sub in ("freq", "episodes"):
         config["eval"][sub] = _number(f"eval.{sub}", config["eval"][sub], int)
-    _check_ppo(config["ppo"])
     _check_log_std_schedule(config)
-    _check_rllib(config)
     _check_env(config["env_id"], config["env_kwargs"])
+    # Last: these sections are checked against the trainers' own signatures, which imports
+    # Stable-Baselines3 (and torch) or Ray, seconds on a busy machine; every other mistake
+    # answers before that.
+    _check_ppo(config["ppo"])
+    _check_rllib(config)
     return config
 
 

@@ -26,6 +26,7 @@ import yaml
 import cpg_env  # noqa: F401  registers the ids that agents name
 from agents import metrics
 from agents.config import ConfigError, load_run_config
+from agents.threads import DEFAULT_TORCH_THREADS, set_torch_threads
 
 __all__ = ["Policy", "evaluate", "main"]
 
@@ -313,7 +314,7 @@ def print_table(result: dict[str, Any], source: str) -> None:
     """The results as a table: one row per episode, then the means (and std of the return)."""
     rows = result["episodes"]
     print(
-        f"{source}: {result['env_id']}, {len(rows)} episodes, seed {result['seed']}, "
+        f"{source}: {result['env_id']}, {plural(len(rows), 'episode')}, seed {result['seed']}, "
         f"{'deterministic' if result['deterministic'] else 'stochastic'}"
     )
     print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in COLUMNS))
@@ -329,6 +330,16 @@ def print_table(result: dict[str, Any], source: str) -> None:
         "CoT: cost of transport (inf: did not move forward); flipped: the torso turned "
         "upside down (mean: fraction of episodes)"
     )
+
+
+def plural(count: int, noun: str) -> str:
+    """``1 episode``, ``2 episodes``.
+
+    Example:
+        >>> plural(1, "episode"), plural(10, "episode")
+        ('1 episode', '10 episodes')
+    """
+    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
 
 
 def _positive(text: str) -> int:
@@ -348,10 +359,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("run_dir", nargs="?", type=Path, help="a run directory of train.py")
     parser.add_argument("--open-loop", metavar="ENV_ID", help="evaluate the open-loop CPG instead")
     parser.add_argument("--params", help="open-loop CPG inputs: a YAML mapping or a YAML file")
-    parser.add_argument("--episodes", type=_positive, default=10)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--episodes", type=_positive, default=10, metavar="N", help="episodes (default 10)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="episode k resets with seed S + k "
+        "(default 0)",
+    )  # fmt: skip
     parser.add_argument("--stochastic", action="store_true", help="sample actions")
     parser.add_argument("--best", action="store_true", help="best_model.zip, not model.zip")
+    parser.add_argument(
+        "--torch-threads", type=_threads, default=DEFAULT_TORCH_THREADS, metavar="T",
+        help=f"torch CPU threads (default {DEFAULT_TORCH_THREADS}; 0: torch's default, one per "
+        "core)",
+    )  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the results here")
     parser.add_argument("--video", type=Path, help="MP4 of the first episode (headless)")
     parser.add_argument(
@@ -369,6 +390,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.video is None and (args.video_frames is not None or args.camera is not None):
         parser.error("--video-frames and --camera go with --video")
     return args
+
+
+def _threads(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
 
 
 def _params(text: str | None) -> dict[str, Any] | None:
@@ -401,6 +432,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         agent, source = _agent(args)
+        set_torch_threads(args.torch_threads)
         result = evaluate(
             agent,
             args.episodes,

@@ -24,6 +24,8 @@ import numpy as np
 
 from agents.config import ConfigError, _number, load_run_config
 from agents.interrupt import StopRequest
+from agents.progress import ProgressLines, progress_mode
+from agents.threads import set_torch_threads
 
 __all__ = [
     "RLlibAgent",
@@ -138,6 +140,7 @@ def make_env(env_config: dict[str, Any]) -> Any:
 
     import cpg_env  # noqa: F401  registers the ids in this worker
 
+    set_torch_threads(int(env_config.get("torch_threads", 0)))
     kwargs = dict(env_config.get("env_kwargs", {}))
     if "render_mode" in kwargs:
         os.environ.setdefault("MUJOCO_GL", "egl")
@@ -162,7 +165,12 @@ def ppo_config(config: dict[str, Any]) -> Any:
         .api_stack(enable_rl_module_and_learner=True, enable_env_runner_and_connector_v2=True)
         .framework("torch")
         .environment(
-            ENV_NAME, env_config={"env_id": config["env_id"], "env_kwargs": config["env_kwargs"]}
+            ENV_NAME,
+            env_config={
+                "env_id": config["env_id"],
+                "env_kwargs": config["env_kwargs"],
+                "torch_threads": config["torch_threads"],  # each env runner's torch
+            },
         )
         .debugging(seed=config["seed"], log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=20)
@@ -450,10 +458,26 @@ class _Run:
 LEARNER_SCALARS = ("total_loss", "policy_loss", "vf_loss", "entropy", "mean_kl_loss")
 
 
-def _progress(total: int, start: int, enabled: bool) -> Any:
-    from tqdm import tqdm
+class _Progress:
+    """A tqdm bar on a terminal, :class:`~agents.progress.ProgressLines` elsewhere."""
 
-    return tqdm(total=total, initial=min(start, total), unit="step", disable=not enabled)
+    def __init__(self, total: int, start: int, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        mode = progress_mode(enabled)
+        self.total = total
+        self.bar = tqdm(total=total, initial=min(start, total), unit="step", disable=mode != "bar")
+        self.lines = ProgressLines(total, start) if mode == "lines" else None
+
+    def update(self, before: int, steps: int, last_eval: float | None) -> None:
+        self.bar.update(min(steps, self.total) - min(before, self.total))
+        if last_eval is not None:
+            self.bar.set_postfix(eval=f"{last_eval:.1f}")
+        if self.lines is not None:
+            self.lines.update(steps, last_eval)
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _train_loop(algo: Any, run: _Run, progress_bar: bool) -> bool:
@@ -462,7 +486,7 @@ def _train_loop(algo: Any, run: _Run, progress_bar: bool) -> bool:
     Ctrl-C ends the loop after the iteration under way (agents.interrupt); a second one
     raises ``KeyboardInterrupt`` at once.
     """
-    bar = _progress(run.config["total_timesteps"], run.steps, progress_bar)
+    bar = _Progress(run.config["total_timesteps"], run.steps, progress_bar)
     try:
         with StopRequest() as stop:
             while run.steps < run.config["total_timesteps"] and not stop.requested:
@@ -474,7 +498,7 @@ def _train_loop(algo: Any, run: _Run, progress_bar: bool) -> bool:
     return stop.requested
 
 
-def _iteration(algo: Any, run: _Run, bar: Any) -> None:
+def _iteration(algo: Any, run: _Run, bar: _Progress) -> None:
     """One training iteration, then the evaluation and the checkpoint that are due."""
     import ray
 
@@ -492,12 +516,10 @@ def _iteration(algo: Any, run: _Run, bar: Any) -> None:
         ) from None
     before = run.steps
     run.record(result)
-    bar.update(min(run.steps, config["total_timesteps"]) - min(before, bar.total))
     if run.steps >= run.next_eval:
         run.evaluate(algo)
         run.next_eval = (run.steps // config["eval"]["freq"] + 1) * config["eval"]["freq"]
-        if run.results:
-            bar.set_postfix(eval=f"{np.mean(run.results[-1]):.1f}")
+    bar.update(before, run.steps, float(np.mean(run.results[-1])) if run.results else None)
     if run.steps >= run.next_checkpoint:
         every = config["checkpoint_freq"]
         name = f"step_{run.steps:09d}"
@@ -531,6 +553,7 @@ def _session(
     """Build (and restore) the algorithm, train, save: one session on a connected Ray."""
     import ray
 
+    set_torch_threads(config["torch_threads"])  # the learner's, in this process
     run = _Run(config, run_dir, state)
     algo, interrupted, nodes, start_steps, start = None, False, [], run.steps, time.perf_counter()
     try:
@@ -593,13 +616,14 @@ def resume_run(
     *,
     total_timesteps: int | None = None,
     overrides: dict[str, Any] | None = None,
+    torch_threads: int | None = None,
     ray_address: str | None = None,
     progress_bar: bool = True,
 ) -> dict[str, Any]:
     """Continue the RLlib run in ``run_dir`` from its latest complete checkpoint, up to
     ``total_timesteps`` (default: its config's). ``overrides``: ``rllib`` keys to change for
     this and later sessions (the sampling fan-out, ``num_env_runners`` and
-    ``num_envs_per_env_runner``)."""
+    ``num_envs_per_env_runner``). A new ``torch_threads`` is recorded too."""
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
     checkpoint = complete_checkpoint(run_dir / CHECKPOINT)
@@ -608,6 +632,8 @@ def resume_run(
     if total_timesteps is not None:
         config["total_timesteps"] = int(total_timesteps)
     config["rllib"].update(overrides or {})
+    if torch_threads is not None:
+        config["torch_threads"] = int(torch_threads)
     state = json.loads((checkpoint / STATE).read_text())
     with _ray(ray_address, config) as local:
         _write_config(config, run_dir)

@@ -23,6 +23,8 @@ from stable_baselines3.common.utils import set_random_seed
 from agents.build import make_eval_env, make_model, make_training_env
 from agents.config import ConfigError, load_run_config
 from agents.interrupt import StopRequest
+from agents.progress import DEFAULT_EVERY_S, ProgressLines, progress_mode
+from agents.threads import set_torch_threads
 
 __all__ = ["resume_run", "start_run", "train", "versions"]
 
@@ -89,6 +91,28 @@ class LogStdSchedule(BaseCallback):
         return True
 
 
+class PrintProgress(BaseCallback):
+    """A :class:`~agents.progress.ProgressLines` line after each rollout that is due: the
+    progress bar's information where output is not a terminal."""
+
+    def __init__(self, total: int, evaluation: EvalCallback, every_s: float) -> None:
+        super().__init__()
+        self.total, self.evaluation, self.every_s = total, evaluation, every_s
+        self.lines: ProgressLines | None = None
+
+    def _on_training_start(self) -> None:
+        self.lines = ProgressLines(self.total, self.model.num_timesteps, self.every_s)
+
+    def _on_rollout_end(self) -> None:
+        results = self.evaluation.evaluations_results
+        assert self.lines is not None
+        last = float(np.mean(results[-1])) if results else None
+        self.lines.update(self.model.num_timesteps, last)
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class StopOnInterrupt(BaseCallback):
     """Ends ``learn`` at the next env step once Ctrl-C was pressed (see agents.interrupt)."""
 
@@ -113,42 +137,56 @@ def _resume_evaluations(callback: EvalCallback, path: Path) -> None:
 
 
 def start_run(
-    config: dict[str, Any], run_dir: str | Path, *, progress_bar: bool = True
+    config: dict[str, Any],
+    run_dir: str | Path,
+    *,
+    progress_bar: bool = True,
+    progress_every_s: float = DEFAULT_EVERY_S,
 ) -> dict[str, Any]:
     """Train a fresh PPO agent on ``config`` into the new (or empty) ``run_dir``.
 
     Writes ``config`` with the package versions to ``run_dir/config.yaml`` first. Returns the
     summary of :func:`resume_run`. Ctrl-C saves the model and its statistics before returning,
-    with ``summary["interrupted"]`` set.
+    with ``summary["interrupted"]`` set. ``progress_bar``: a progress bar on a terminal, a line
+    every ``progress_every_s`` seconds elsewhere (agents.progress).
     """
     run_dir = Path(run_dir)
     if run_dir.exists() and any(run_dir.iterdir()):
         raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_config(config, run_dir)
+    set_torch_threads(config["torch_threads"])
     set_random_seed(config["seed"])
     venv = make_training_env(config, monitor_dir=run_dir / "monitor")
     model = make_model(config, venv, tensorboard_log=run_dir / "tb")
-    return _learn(model, config, run_dir, resume=False, progress_bar=progress_bar)
+    return _learn(model, config, run_dir, resume=False, progress=(progress_bar, progress_every_s))
 
 
 def resume_run(
-    run_dir: str | Path, *, total_timesteps: int | None = None, progress_bar: bool = True
+    run_dir: str | Path,
+    *,
+    total_timesteps: int | None = None,
+    torch_threads: int | None = None,
+    progress_bar: bool = True,
+    progress_every_s: float = DEFAULT_EVERY_S,
 ) -> dict[str, Any]:
     """Continue the run in ``run_dir`` up to ``total_timesteps`` (default: its config's).
 
     Loads ``model.zip`` and ``vecnormalize.pkl`` and continues the same timestep counter, the
-    monitor CSVs and the evaluation log (and its best score). A new ``total_timesteps`` is
-    recorded in ``config.yaml``.
+    monitor CSVs and the evaluation log (and its best score). A new ``total_timesteps`` or
+    ``torch_threads`` is recorded in ``config.yaml``.
     """
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
     if total_timesteps is not None:
         config["total_timesteps"] = int(total_timesteps)
+    if torch_threads is not None:
+        config["torch_threads"] = int(torch_threads)
     for name in ("model.zip",) + (("vecnormalize.pkl",) if config["normalize"] else ()):
         if not (run_dir / name).is_file():
             raise ConfigError(f"cannot resume {run_dir}: no {name}")
     _write_config(config, run_dir)
+    set_torch_threads(config["torch_threads"])
     set_random_seed(config["seed"])
     stats = run_dir / "vecnormalize.pkl" if config["normalize"] else None
     venv = make_training_env(config, monitor_dir=run_dir / "monitor", stats=stats, append=True)
@@ -158,7 +196,7 @@ def resume_run(
         device=config["device"],
         tensorboard_log=str(run_dir / "tb"),
     )
-    return _learn(model, config, run_dir, resume=True, progress_bar=progress_bar)
+    return _learn(model, config, run_dir, resume=True, progress=(progress_bar, progress_every_s))
 
 
 def train(
@@ -214,12 +252,20 @@ def _callbacks(config: dict[str, Any], run_dir: Path, resume: bool) -> list[Base
 
 
 def _learn(
-    model: PPO, config: dict[str, Any], run_dir: Path, *, resume: bool, progress_bar: bool
+    model: PPO,
+    config: dict[str, Any],
+    run_dir: Path,
+    *,
+    resume: bool,
+    progress: tuple[bool, float],
 ) -> dict[str, Any]:
     """Learn up to the config's ``total_timesteps``, save, and sum up (the shared step)."""
     callbacks = _callbacks(config, run_dir, resume)
     evaluation = callbacks[0]
     assert isinstance(evaluation, EvalCallback)
+    mode = progress_mode(progress[0])
+    if mode == "lines":
+        callbacks.append(PrintProgress(config["total_timesteps"], evaluation, progress[1]))
     venv = model.get_env()
     start_steps = model.num_timesteps
     remaining = config["total_timesteps"] - start_steps
@@ -230,7 +276,7 @@ def _learn(
                 model.learn(
                     remaining,
                     callback=[*callbacks, StopOnInterrupt(stop)],
-                    progress_bar=progress_bar,
+                    progress_bar=mode == "bar",
                     reset_num_timesteps=not resume,
                     tb_log_name="PPO",
                 )

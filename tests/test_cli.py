@@ -171,6 +171,24 @@ def test_video_uses_the_tracking_camera_by_default(tmp_path):
     np.testing.assert_array_equal(frames[None][2], frames["track"][2])
 
 
+@pytest.mark.slow
+def test_a_log_shows_progress_lines_and_the_threads_are_recorded(tmp_path):
+    # stdout is a pipe here, as in a batch job's log: no bar, a line after every rollout
+    run_dir = tmp_path / "run"
+    done = train(ROOT / "configs" / "swimmer_cpg.yaml", run_dir, "--progress-every", "0",
+                 "--torch-threads", "2")  # fmt: skip
+    lines = [x for x in done.stdout.splitlines() if x.startswith("progress: ")]
+    assert lines[0].startswith("progress: 256/256 steps (100 %), ")
+    assert "steps/s, last evaluation " in lines[0]
+    assert "\r" not in done.stdout + done.stderr  # no bar redrawn into the log
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["torch_threads"] == 2
+    done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "512",
+               "--torch-threads", "1", "--progress-every", "0", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "progress: 512/512 steps (100 %)" in done.stdout
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["torch_threads"] == 1
+
+
 def test_removing_a_key_gives_the_config_without_it(tmp_path):
     from agents.config import load_config
 
@@ -404,6 +422,11 @@ BAD_TRAIN = [
         lambda p: [str(write(p, "env_kwargs: {mode: speed}\n"))],
         "env_kwargs: mode must be one of ('position', 'torque'), got 'speed'",
     ),  # fmt: skip
+    (
+        lambda p: [str(write(p, "torch_threads: -1\n"))],
+        "torch_threads must be >= 0 (0: torch's default), got -1",
+    ),
+    (lambda p: [str(write(p, "eval: {freq: 100}\n")), "--set", "eval={}"], "eval needs freq"),
     (lambda p: ["--resume", str(p)], "not a run directory (no config.yaml)"),
     (
         lambda p: ["--resume", run_dir_with(p, "env_id: [unclosed\n")],
