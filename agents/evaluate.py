@@ -255,9 +255,38 @@ def output_label(env: gym.Env) -> str:
     return "CPG output (rad)" if mode == "position" else "CPG output\n(x half ctrlrange)"
 
 
+LEG_WORDS = {"fr", "fl", "rr", "rl", "front", "back", "rear", "left", "right", "joint"}
+MAX_TRACES = 6  # traces one panel can hold and stay readable
+
+
+def channel_groups(names: list[str]) -> list[tuple[str, list[int]]]:
+    """Channels split into panels of at most :data:`MAX_TRACES` traces: by joint type where
+    the names say it (the Ant's ``hip_1 .. hip_4`` and ``ankle_1 .. ankle_4``, a Go1's
+    ``FR_hip_joint`` ...), else in order. Returns ``(group name, channel indices)`` pairs.
+
+    Example:
+        >>> channel_groups(["hip_1", "ankle_1", "hip_2", "ankle_2"] * 2)[0]
+        ('hip', [0, 2, 4, 6])
+        >>> channel_groups(["bthigh", "bshin", "bfoot"])
+        [('', [0, 1, 2])]
+    """
+    if len(names) <= MAX_TRACES:
+        return [("", list(range(len(names))))]
+    kinds: dict[str, list[int]] = {}
+    for k, name in enumerate(names):
+        words = [w for w in name.lower().split("_") if not w.isdigit() and w not in LEG_WORDS]
+        kinds.setdefault("_".join(words) or name, []).append(k)
+    if 1 < len(kinds) < len(names) and all(len(c) <= MAX_TRACES for c in kinds.values()):
+        return list(kinds.items())
+    chunks = range(0, len(names), MAX_TRACES)
+    return [(f"{k + 1}-{min(k + MAX_TRACES, len(names))}", list(range(k, k + MAX_TRACES))[
+        : len(names) - k]) for k in chunks]  # fmt: skip
+
+
 def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path) -> None:
     """CPG outputs (or raw motor commands) and joint angles of one episode over time: the
-    whole episode on the left, its last :data:`ZOOM_S` seconds on the right."""
+    whole episode on the left, its last :data:`ZOOM_S` seconds on the right; a quadruped's
+    channels one panel per joint type, legs told apart by colour."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -269,27 +298,32 @@ def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path) -> None
     outputs = trace["targets"] if trace["targets"].size else trace["commands"]
     t_out = model.opt.timestep * np.arange(1, len(outputs) + 1)
     t_angle = robot.dt * np.arange(1, len(trace["angles"]) + 1)
+    groups = channel_groups(names)
+    rows = [(g, members, outputs, t_out, output_label(env)) for g, members in groups]
+    rows += [(g, members, trace["angles"], t_angle, "joint angle (rad)") for g, members in groups]
     fig, axes = plt.subplots(
-        2, 2, figsize=(12, 5.5), dpi=80, sharex="col", sharey="row",
-        gridspec_kw={"width_ratios": (3, 1)}, layout="constrained",
+        len(rows), 2, figsize=(12, 1.0 + 2.2 * len(rows)), dpi=100, sharex="col",
+        sharey="row", gridspec_kw={"width_ratios": (3, 1)}, layout="constrained", squeeze=False,
     )  # fmt: skip
     zoom_start = max(t_angle[-1] - ZOOM_S, 0.0)
-    for col, since in enumerate((0.0, zoom_start)):
-        shown, shown_angle = t_out >= since, t_angle >= since
-        lines = axes[0, col].plot(t_out[shown], outputs[shown], lw=1)
-        axes[1, col].plot(t_angle[shown_angle], trace["angles"][shown_angle], lw=1)
-        axes[1, col].set_xlabel("time (s)")
-        for ax in axes[:, col]:
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for row, (group, members, values, times, label) in enumerate(rows):
+        for col, since in enumerate((0.0, zoom_start)):
+            ax, shown = axes[row, col], times >= since
+            for n, k in enumerate(members):
+                ax.plot(times[shown], values[shown, k], lw=1, color=colours[n % len(colours)],
+                        label=names[k])  # fmt: skip
             ax.grid(alpha=0.3)
-    for row, label in enumerate((output_label(env), "joint angle (rad)")):
-        axes[row, 0].set_ylabel(label)
-        # The zoom shares the row's scale; its label repeats the unit on the right-hand side.
-        axes[row, 1].set_ylabel(label.replace("\n", " "), fontsize=7)
-        axes[row, 1].yaxis.set_label_position("right")
-    title = env.spec.id if env.spec else "episode"
-    axes[0, 0].set_title(f"{title}: whole episode ({t_angle[-1]:.1f} s)")
-    axes[0, 1].set_title(f"last {t_angle[-1] - zoom_start:.1f} s")
-    fig.legend(lines, names, loc="outside right center", title="joint", fontsize=8)
+        title = f"{group}: {label}" if group else label
+        axes[row, 0].set_ylabel(title, fontsize=10)
+        if group or row in (0, len(groups)):
+            axes[row, 1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5),
+                                title="joint", title_fontsize=8)  # fmt: skip
+    for col in range(2):
+        axes[-1, col].set_xlabel("time (s)", fontsize=10)
+    spec = env.spec.id if env.spec else "episode"
+    axes[0, 0].set_title(f"{spec}: whole episode ({t_angle[-1]:.1f} s)", fontsize=11)
+    axes[0, 1].set_title(f"last {t_angle[-1] - zoom_start:.1f} s", fontsize=11)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)

@@ -53,8 +53,19 @@ def _gait_phases(hips) -> np.ndarray:
 GAITS = {name: _gait_phases(hips) for name, hips in _HIP_PHASES.items()}
 
 
+# Ant-v5's one light shines straight down; where it grazes the torso and the legs, at the
+# outlines the side-on tracking camera sees, their own shadows land on them as dark speckles
+# (shadow acne). Lit from the camera's side at 45 degrees, those grazing outlines face away.
+LIGHT_DIR = np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0)
+
+
 class AntEnv(QuietModelMixin, ant_v5.AntEnv):
-    """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`."""
+    """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`; only its
+    light's direction differs (:data:`LIGHT_DIR`), which the physics never reads."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.model.light_dir[0] = LIGHT_DIR
 
 
 class AntRawEnv(ActuatorForceInfoMixin, AntEnv):
