@@ -19,7 +19,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 
 from cpg_env.cpg import CPG
 
-__all__ = ["CPG_KWARGS", "ActionBlock", "CPGAction", "MODES", "PARAMETERS"]
+__all__ = ["CPG_KWARGS", "MODES", "PARAMETERS", "ActionBlock", "CPGAction", "actuator_kinds"]
 
 MODES = ("position", "torque")
 PARAMETERS = ("amplitude", "frequency", "phase_shift", "offset")
@@ -72,6 +72,68 @@ def _values(name: str, value: Any, size: int) -> np.ndarray:
     return arr
 
 
+MOTOR, SERVO = "motor", "servo"
+
+
+def actuator_kinds(model: mujoco.MjModel) -> np.ndarray:
+    """Each actuator's kind, ``"motor"`` or ``"servo"``, or a ValueError naming the first that
+    is neither.
+
+    A motor has a fixed gain and no bias (force ``gain * ctrl``). A servo is a MuJoCo
+    ``position`` actuator, or a ``general`` one with the same parameters: fixed gain ``kp``,
+    affine bias ``-kp * q - kd * q'`` (``biasprm = (0, -kp, -kd)``), no activation dynamics and
+    gear 1, so that ``ctrl`` is the joint-angle target in rad. Both must drive hinge joints.
+    """
+    kinds = np.empty(model.nu, dtype=object)
+    for i in range(model.nu):
+        joint = int(model.actuator_trnid[i, 0])
+        gain, bias = model.actuator_gainprm[i], model.actuator_biasprm[i]
+        hinge = (
+            model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
+            and model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_HINGE
+            and model.actuator_gaintype[i] == mujoco.mjtGain.mjGAIN_FIXED
+        )
+        if hinge and model.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_NONE:
+            kinds[i] = MOTOR
+        elif (
+            hinge
+            and model.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_AFFINE
+            and model.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_NONE
+            and gain[0] > 0
+            and bias[0] == 0
+            and bias[1] == -gain[0]
+            and bias[2] <= 0
+            and np.array_equal(model.actuator_gear[i], [1, 0, 0, 0, 0, 0])
+        ):
+            kinds[i] = SERVO
+        else:
+            raise ValueError(f"actuator {_describe(model, i)} is not supported: {_SUPPORTED}")
+    return kinds
+
+
+_SUPPORTED = (
+    "CPGAction drives motors (fixed gain, no bias) and position servos (fixed gain kp, "
+    "affine bias (0, -kp, -kd), no dynamics, gear 1) on hinge joints"
+)
+
+
+def _describe(model: mujoco.MjModel, i: int) -> str:
+    joint = int(model.actuator_trnid[i, 0])
+    trn = mujoco.mjtTrn(model.actuator_trntype[i]).name
+    on = ""
+    if model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT:
+        on = f" on {mujoco.mjtJoint(model.jnt_type[joint]).name} joint {model.joint(joint).name!r}"
+    return (
+        f"{i} ({model.actuator(i).name!r}: {trn}{on}, "
+        f"{mujoco.mjtGain(model.actuator_gaintype[i]).name} gain "
+        f"{model.actuator_gainprm[i, :3].tolist()}, "
+        f"{mujoco.mjtBias(model.actuator_biastype[i]).name} bias "
+        f"{model.actuator_biasprm[i, :3].tolist()}, "
+        f"{mujoco.mjtDyn(model.actuator_dyntype[i]).name} dynamics, "
+        f"gear {model.actuator_gear[i, 0]:g})"
+    )
+
+
 def _cpg_layer(env: gym.Env) -> gym.Env | None:
     while isinstance(env, gym.Wrapper):
         if isinstance(env, CPGAction):
@@ -91,12 +153,15 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
 
     Output modes:
 
-    * ``"position"``: the CPG output is a joint-angle target in rad. Every actuator becomes a
+    * ``"position"``: the CPG output is a joint-angle target in rad. Every motor becomes a
       PD servo, ``torque = clip(kp (target - q) - kd q', gear * ctrlrange)``, which MuJoCo
       evaluates at every physics step (the motor's gain and bias parameters are set so; the
-      torque limit is the motor's own).
+      torque limit is the motor's own). A robot's own position servos (MuJoCo ``position``
+      actuators, or ``general`` ones with the same affine bias) get the target as their
+      ``ctrl`` at every physics step and keep their gains and force limits; ``kp`` and ``kd``,
+      if given, replace their gains.
     * ``"torque"``: the CPG output, nominally in ``[-1, 1]``, is scaled into the actuator's
-      ``ctrlrange`` (``ctrl = mid + half_width * x``, clipped).
+      ``ctrlrange`` (``ctrl = mid + half_width * x``, clipped); motors only.
 
     Reward: the robot's own step is called with a zero action, so it charges no control cost,
     and the wrapper charges ``ctrl_cost_weight * mean over substeps of sum(force ** 2)`` on the
@@ -115,7 +180,8 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
 
     Requirements on ``env``: a Gymnasium ``MujocoEnv`` whose ``step`` drives the physics through
     ``do_simulation`` (all of Gymnasium's MuJoCo envs do), whose actuators are motors
-    (``gaintype`` fixed, no bias) on hinge joints, and whose reward charges its control cost on
+    (``gaintype`` fixed, no bias) or position servos on hinge joints (:func:`actuator_kinds`;
+    any other actuator is refused by name), and whose reward charges its control cost on
     the action (v5 ``ctrl_cost_weight``; pass ``ctrl_cost_weight`` for other envs). The wrapper
     takes the physics stepping over (it replaces ``do_simulation`` on the unwrapped env) and, in
     position mode, changes the actuators of the env's own model into servos.
@@ -134,7 +200,8 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         mu, a, b: phase, amplitude and offset convergence rates in 1/s (``b`` defaults to
             ``a``). At ``a = 10`` a new amplitude is 90 % reached in 0.8 s; faster rates follow
             the policy sooner but turn its changes into sharper commands.
-        kp, kd: PD gains per channel (N m / rad and N m s / rad), position mode.
+        kp, kd: PD gains per channel (N m / rad and N m s / rad), position mode; needed for
+            motors, optional for servos (default: the servo's own).
         init_phase: ``"random"`` (uniform in [0, 2 pi) from the env's ``np_random``) or fixed
             phases in rad.
         ctrl_cost_weight: weight of the control cost; default the env's ``_ctrl_cost_weight``.
@@ -234,6 +301,8 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
 
     def _set_channels(self, model: mujoco.MjModel, channels: Sequence[str] | None) -> None:
         self.actuators = self._channel_actuators(model, channels)
+        #: per channel: "motor" or "servo" (a position servo of the model, see actuator_kinds)
+        self.actuator_kinds = tuple(actuator_kinds(model)[self.actuators].tolist())
         self.channels = tuple(
             model.joint(int(model.actuator_trnid[i, 0])).name for i in self.actuators
         )
@@ -348,6 +417,13 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         if self.mode == "position":
             self._make_servos(model, kp, kd)
         else:
+            kinds = zip(self.channels, self.actuator_kinds, strict=True)
+            servos = [channel for channel, kind in kinds if kind == SERVO]
+            if servos:
+                raise ValueError(
+                    f"torque mode needs motors, got position servos on {', '.join(servos)}; "
+                    "use mode='position' (the CPG output is then each servo's target)"
+                )
             if not np.all(model.actuator_ctrllimited[self.actuators]):
                 raise ValueError("torque mode needs ctrllimited actuators (a ctrlrange to scale)")
             ctrl_range = model.actuator_ctrlrange[self.actuators]
@@ -363,17 +439,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
 
     @staticmethod
     def _channel_actuators(model: mujoco.MjModel, channels: Sequence[str] | None) -> np.ndarray:
-        for i in range(model.nu):
-            joint = int(model.actuator_trnid[i, 0])
-            if (
-                model.actuator_trntype[i] != mujoco.mjtTrn.mjTRN_JOINT
-                or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE
-                or model.actuator_gaintype[i] != mujoco.mjtGain.mjGAIN_FIXED
-                or model.actuator_biastype[i] != mujoco.mjtBias.mjBIAS_NONE
-            ):
-                raise ValueError(
-                    f"actuator {i} must be a motor on a hinge joint (fixed gain, no bias)"
-                )
+        actuator_kinds(model)  # every actuator a motor or a servo, else a ValueError
         joint_of = {model.joint(int(model.actuator_trnid[i, 0])).name: i for i in range(model.nu)}
         if channels is None:
             return np.arange(model.nu)
@@ -387,14 +453,30 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         return np.array([joint_of[c] for c in channels])
 
     def _make_servos(self, model: mujoco.MjModel, kp: Any, kd: Any) -> None:
-        if kp is None or kd is None:
+        """Motors become PD servos with gains kp, kd; the model's own servos keep their gains
+        and force limits, unless kp or kd is given."""
+        servo = np.array([kind == SERVO for kind in self.actuator_kinds])
+        if (kp is None or kd is None) and not servo.all():
             raise ValueError("position mode needs PD gains kp and kd")
-        kp = _values("kp", kp, self.n_channels)
-        kd = _values("kd", kd, self.n_channels)
+        act = self.actuators
+        own_kp = model.actuator_gainprm[act, 0].copy()
+        own_kd = -model.actuator_biasprm[act, 2]
+        kp = own_kp if kp is None else _values("kp", kp, self.n_channels)
+        kd = own_kd if kd is None else _values("kd", kd, self.n_channels)
         if np.any(kp <= 0) or np.any(kd < 0):
             raise ValueError(f"kp must be > 0 and kd >= 0, got kp={kp}, kd={kd}")
         self.kp, self.kd = kp, kd
-        act = self.actuators
+        if servo.any():
+            # A servo's force is kp * ctrl - kp * q - kd * q' (gear 1): the target is ctrl.
+            model.actuator_gainprm[act[servo], 0] = kp[servo]
+            model.actuator_biasprm[act[servo], 1] = -kp[servo]
+            model.actuator_biasprm[act[servo], 2] = -kd[servo]
+        if not servo.all():
+            motor = ~servo
+            self._motors_to_servos(model, act[motor] if servo.any() else act, kp[motor], kd[motor])
+
+    @staticmethod
+    def _motors_to_servos(model: mujoco.MjModel, act: np.ndarray, kp: Any, kd: Any) -> None:
         gear = model.actuator_gear[act, 0]
         joints = model.actuator_trnid[act, 0]
         # Actuator force = gain * ctrl + bias1 * length + bias2 * velocity, with length
