@@ -18,6 +18,7 @@ The physics backend is the one interface between the robots' formulas and a simu
                                   # after mj_step: one physics step behind the state)
         cfrc_ext: (N, nbody, 6)   # mj_rnePostConstraint's external forces after the step;
                                   # zero after a reset; only where the robot needs them
+        sensordata: (N, nsensordata)  # the sensors of the last forward pass (as xpos)
         def reset(rows (r,), qpos (r, nq), qvel (r, nv)) -> None
             # mj_resetData, set qpos and qvel, mj_forward, for the given envs
         def step(rows (r,) | None, ctrl (r, frame_skip, nu)) -> actuator_force (r, frame_skip, nu)
@@ -54,6 +55,7 @@ from numpy.typing import NDArray
 from cpg_env.cpg import BatchCPG
 from cpg_env.robots import ROBOTS, Robot, make_cpg, make_raw
 from cpg_env.robots.ant import AntEnv
+from cpg_env.robots.go1 import Go1Env, Go1Task
 from cpg_env.robots.half_cheetah import HalfCheetahEnv
 from cpg_env.robots.swimmer import SwimmerEnv
 from cpg_env.wrappers import CPGAction
@@ -93,6 +95,9 @@ class PhysicsBackend(Protocol):
 
     @property
     def actuator_velocity(self) -> FloatArray: ...
+
+    @property
+    def sensordata(self) -> FloatArray: ...
 
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None: ...
 
@@ -134,6 +139,10 @@ class MujocoBatchBackend:
         self.num_threads = self.batch.nthread
         self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
         self._xpos = self.batch.bind("xpos")
+        # Bound (copied out after every call) only for models that have sensors.
+        self._sensordata = (
+            self.batch.bind("sensordata") if model.nsensordata else np.zeros((self.num_envs, 0))
+        )
         self._with_cfrc_ext = cfrc_ext
         self._scratch = mujoco.MjData(model)
         self._cfrc_ext = np.zeros((self.num_envs, model.nbody, 6))
@@ -160,6 +169,10 @@ class MujocoBatchBackend:
     @property
     def actuator_velocity(self) -> FloatArray:
         return self._velocity
+
+    @property
+    def sensordata(self) -> FloatArray:
+        return self._sensordata
 
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None:
         """As Gymnasium's ``reset``: ``mj_resetData``, then ``set_state`` (``mj_forward``)."""
@@ -209,7 +222,7 @@ class RobotTask:
     #: info keys of a reset, in the single env's order
     reset_keys: tuple[str, ...] = ()
 
-    def __init__(self, robot: MujocoEnv) -> None:
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
         self.dt = float(robot.dt)
         self.init_qpos, self.init_qvel = robot.init_qpos.copy(), robot.init_qvel.copy()
         self.noise = float(robot._reset_noise_scale)  # type: ignore[attr-defined]
@@ -227,6 +240,18 @@ class RobotTask:
     def position(self, physics: PhysicsBackend) -> FloatArray:
         """What the forward velocity is the rate of, ``(N, 2)`` or ``(N, 1)``."""
         raise NotImplementedError
+
+    def reset_rows(self, rows: IntArray) -> None:
+        """After the physics of ``rows`` was reset to the states of their ``draw_reset``
+        (in that order): the task's own state, for robots that keep one."""
+
+    def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
+        """The raw twin's ``ctrl`` for its actions (the robot's ``step`` maps them so)."""
+        return actions
+
+    def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
+        """The commands and forces ``(N, frame_skip, nu)`` of the step about to be scored,
+        for robots whose reward reads them."""
 
     def observe(self, physics: PhysicsBackend) -> FloatArray:
         raise NotImplementedError
@@ -319,8 +344,8 @@ class AntTask(RobotTask):
     uses_cfrc_ext = True
     reset_keys = ("x_position", "y_position", "distance_from_origin")
 
-    def __init__(self, robot: MujocoEnv) -> None:
-        super().__init__(robot)
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
+        super().__init__(robot, num_envs)
         ant: Any = robot
         self.main_body = int(robot.model.body(ant._main_body).id)
         self.contact_weight = float(ant._contact_cost_weight)
@@ -369,14 +394,63 @@ class AntTask(RobotTask):
         return reward, ~healthy & self.terminate, info
 
 
-TASKS: tuple[type[RobotTask], ...] = (SwimmerTask, HalfCheetahTask, AntTask)
+class Go1VectorTask(RobotTask):
+    """The Go1's velocity command task: :class:`cpg_env.robots.go1.Go1Task`, the formulas the
+    single env calls, run on the batch's arrays."""
+
+    robot_class = Go1Env
+    reset_keys = ("command",)
+
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
+        assert isinstance(robot, Go1Env)
+        self.dt = float(robot.dt)
+        self.init_qpos, self.init_qvel = robot.init_qpos.copy(), robot.init_qvel.copy()
+        self.nq, self.nv = robot.model.nq, robot.model.nv
+        self.ctrl_cost_weight = 0.0  # torques and energy are reward terms of the task
+        self.formulas = Go1Task(robot.task_settings, num_envs)
+        self._pending: list[FloatArray] = []
+        self._ctrl = self._force = np.zeros((0, robot.model.nu))
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        qpos, qvel, command = self.formulas.draw_reset(rng, self.init_qpos, self.nv)
+        self._pending.append(command)
+        return qpos, qvel
+
+    def reset_rows(self, rows: IntArray) -> None:
+        self.formulas.reset(rows, np.array(self._pending))
+        self._pending.clear()
+
+    def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
+        return self.formulas.ctrl_of_action(actions)
+
+    def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
+        self._ctrl, self._force = ctrl[:, -1], force[:, -1]
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.qpos[:, 0:2].copy()
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        return self.formulas.observe(physics.qpos, physics.qvel, physics.sensordata)
+
+    def reset_info(self, physics: PhysicsBackend) -> dict[str, FloatArray]:
+        return {"command": self.formulas.command.copy()}
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        return self.formulas.step(
+            physics.qpos, physics.qvel, physics.sensordata, self._ctrl, self._force
+        )
 
 
-def task_for(robot: MujocoEnv) -> RobotTask:
-    """The batched formulas of a robot, by its class."""
+TASKS: tuple[type[RobotTask], ...] = (SwimmerTask, HalfCheetahTask, AntTask, Go1VectorTask)
+
+
+def task_for(robot: MujocoEnv, num_envs: int = 1) -> RobotTask:
+    """The batched formulas of a robot for ``num_envs`` envs, by its class."""
     for task in TASKS:
         if isinstance(robot, task.robot_class):
-            return task(robot)
+            return task(robot, num_envs)
     names = ", ".join(t.robot_class.__name__ for t in TASKS)
     raise ValueError(f"no batched formulas for {type(robot).__name__}; known robots: {names}")
 
@@ -422,7 +496,7 @@ class RobotVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
         self.robot = robot
-        self.task = task_for(robot)
+        self.task = task_for(robot, self.num_envs)
         self.frame_skip = int(robot.frame_skip)
         self.physics: PhysicsBackend = MujocoBatchBackend(
             robot.model,
@@ -526,6 +600,7 @@ class RobotVectorEnv(VectorEnv):
             qpos[j], qvel[j] = self.task.draw_reset(rng)
             extra.append(self._draw_extra(rng))
         self.physics.reset(rows, qpos, qvel)
+        self.task.reset_rows(rows)
         self._reset_extra(rows, extra)
         self._elapsed[rows] = 0
         self._autoreset[rows] = False
@@ -575,6 +650,7 @@ class RobotVectorEnv(VectorEnv):
             if stepping.size:
                 force[stepping] = self.physics.step(stepping, ctrl[stepping])
         ctrl_cost = self._control_cost(actions, force)
+        self.task.applied(ctrl, force)
         reward, terminated, info = self.task.step_values(self.physics, self._before, ctrl_cost)
         obs = self._observation(self.task.observe(self.physics))
         obs, reward = self._finish_step(obs, reward, info, force)
@@ -651,11 +727,11 @@ class RawVectorEnv(RobotVectorEnv):
         template = make_raw(robot, **kwargs)
         super().__init__(template, num_envs, max_episode_steps, num_threads)
         self._ctrl_weight = self.task.ctrl_cost_weight
+        self._force_per_step = bool(getattr(self.robot, "force_per_physics_step", False))
 
     def _commands(self, actions: np.ndarray) -> FloatArray:
-        return np.broadcast_to(
-            actions[:, None, :], (self.num_envs, self.frame_skip, actions.shape[1])
-        )
+        ctrl = self.task.ctrl_of_action(actions)
+        return np.broadcast_to(ctrl[:, None, :], (self.num_envs, self.frame_skip, ctrl.shape[1]))
 
     def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
         # As the robot: weight * sum(action ** 2), in the action's own precision.
@@ -664,8 +740,10 @@ class RawVectorEnv(RobotVectorEnv):
     def _finish_step(
         self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        # The last physics step's force, repeated, as ActuatorForceInfoMixin reports it.
-        info["actuator_force"] = np.repeat(force[:, -1:], self.frame_skip, axis=1)
+        if self._force_per_step:  # servos: as ServoForceInfoMixin reports it
+            info["actuator_force"] = force.copy()
+        else:  # the last physics step's force, repeated, as ActuatorForceInfoMixin reports it
+            info["actuator_force"] = np.repeat(force[:, -1:], self.frame_skip, axis=1)
         return obs, reward
 
 

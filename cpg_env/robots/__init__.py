@@ -15,6 +15,7 @@ from typing import Any
 from gymnasium.envs.mujoco import MujocoEnv
 
 from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, AntRawEnv, ant_cpg
+from cpg_env.robots.go1 import GO1_OPEN_LOOP, Go1Env, Go1RawEnv, go1_cpg
 from cpg_env.robots.half_cheetah import (
     HALF_CHEETAH_CPG,
     HALF_CHEETAH_OPEN_LOOP,
@@ -136,6 +137,7 @@ ROBOTS: dict[str, Robot] = {
             HALF_CHEETAH_OPEN_LOOP,
         ),
         Robot("Ant", "ant", AntEnv, AntRawEnv, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",)),
+        Robot("Go1", "go1", Go1Env, Go1RawEnv, go1_cpg, GO1_OPEN_LOOP, preset_keys=("gait",)),
     )
 }
 

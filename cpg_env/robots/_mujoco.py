@@ -19,6 +19,7 @@ import numpy as np
 __all__ = [
     "ActuatorForceInfoMixin",
     "QuietModelMixin",
+    "ServoForceInfoMixin",
     "compile_spec",
     "load_model",
     "set_total_mass",
@@ -143,6 +144,8 @@ class ActuatorForceInfoMixin:
     frame_skip: int
     model: mujoco.MjModel
     data: mujoco.MjData
+    #: whether ``actuator_force`` is recorded at every physics step (else the last one repeats)
+    force_per_physics_step = False
 
     def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
         model, data = self.model, self.data
@@ -156,5 +159,33 @@ class ActuatorForceInfoMixin:
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
         info["actuator_force"] = np.repeat(self.data.actuator_force[None], self.frame_skip, 0)
+        info["actuator_velocity"] = self._velocities
+        return obs, reward, terminated, truncated, info
+
+
+class ServoForceInfoMixin:
+    """:class:`ActuatorForceInfoMixin` for robots whose actuators are servos: a servo's force
+    follows the joint at every physics step under a held target, so every step's is recorded.
+    """
+
+    frame_skip: int
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    force_per_physics_step = True
+
+    def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
+        model, data = self.model, self.data
+        data.ctrl[:] = ctrl
+        self._forces = forces = np.empty((n_frames, model.nu))
+        self._velocities = velocities = np.empty((n_frames, model.nu))
+        for k in range(n_frames):
+            mujoco.mj_step(model, data)
+            forces[k] = data.actuator_force
+            velocities[k] = data.actuator_velocity
+        mujoco.mj_rnePostConstraint(model, data)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
+        info["actuator_force"] = self._forces
         info["actuator_velocity"] = self._velocities
         return obs, reward, terminated, truncated, info
