@@ -34,9 +34,39 @@ def test_open_loop_gait_swims_forward():
     assert "forces per physics step" in out
 
 
-def test_cleanrl_style_script_records_episodes():
-    out = run("cleanrl_style.py", "--num-envs", "2", "--steps", "1001")
-    assert "observation (2, 20), 2 episodes" in out
+CLEANRL_TINY = ("--total-timesteps", "512", "--num-envs", "2", "--num-steps", "128",
+                "--num-minibatches", "4", "--max-episode-steps", "100")  # fmt: skip
+
+
+@pytest.mark.slow
+def test_cleanrl_ppo_trains_and_is_seeded():
+    out = run("cleanrl_ppo.py", *CLEANRL_TINY)
+    updates = re.findall(r"^update (\d+)/2 .*episodes=(\d+) episodic_return=(\S+) "
+                         r"value_loss=(\S+)", out, re.MULTILINE)  # fmt: skip
+    assert [u[0] for u in updates] == ["1", "2"], out
+    assert sum(int(u[1]) for u in updates) == 4  # 2 envs x 256 steps, episodes cut at 100
+    assert all(np.isfinite(float(u[2])) and np.isfinite(float(u[3])) for u in updates), out
+    again = run("cleanrl_ppo.py", *CLEANRL_TINY)
+    assert re.sub(r"SPS=\d+", "", again) == re.sub(r"SPS=\d+", "", out)
+
+
+def test_cleanrl_ppo_bad_env_id_is_one_line():
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "examples" / "cleanrl_ppo.py"),
+            "--env-id",
+            "cpg_env:cpg_env/Nope-v0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == [
+        "cleanrl_ppo.py: error: cannot make --env-id 'cpg_env:cpg_env/Nope-v0': "
+        "Environment `Nope` doesn't exist in namespace cpg_env."
+    ]
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
