@@ -1,13 +1,14 @@
-# RL Baselines3 Zoo hyperparameters for a cpg_env robot (tried with rl_zoo3 2.9.2):
+# RL Baselines3 Zoo hyperparameters for a cpg_env robot (tried with rl_zoo3 2.9.2, SB3 2.9.2,
+# gymnasium 1.4.0, torch 2.13.0+cpu; the README's "Working beside other tools" has the install):
 #
 #   python -m rl_zoo3.train --algo ppo --env cpg_env/Swimmer-v0 --gym-packages cpg_env \
 #       --conf-file examples/rl_zoo_ppo.yml -f logs
-#   python -c "import cpg_env, runpy; runpy.run_module('rl_zoo3.record_video', run_name='__main__')" \
-#       --algo ppo --env cpg_env/Swimmer-v0 -f logs --exp-id 1 -n 1000
+#   MUJOCO_GL=egl python -c "import cpg_env, runpy; runpy.run_module('rl_zoo3.record_video', \
+#       run_name='__main__')" --algo ppo --env cpg_env/Swimmer-v0 -f logs --exp-id 1 -n 200
 #
-# record_video has no --gym-packages, hence the import first. The values are those of
-# configs/swimmer_cpg.yaml with the CPG's default settings (RL Zoo does not pass a config's
-# env_kwargs on to record_video).
+# record_video has no --gym-packages, hence the import first; MUJOCO_GL=egl renders without a
+# display. The values are those of configs/swimmer_cpg.yaml with the CPG's default settings
+# (RL Zoo does not pass a config's env_kwargs on to record_video).
 cpg_env/Swimmer-v0:
   normalize: true
   n_envs: 4
