@@ -42,6 +42,9 @@ EPISODE_KEYS = (
     "cost_of_transport",
 )
 SM_SPLIT_HZ = 10.0  # above every gait frequency the robots use (the JSON key names it)
+# Of robots that follow a velocity command (the Go1): |commanded - actual| per env step,
+# averaged over the episode, planar velocity in m/s and yaw rate in rad/s.
+TRACKING_KEYS = ("tracking_error_lin_vel", "tracking_error_ang_vel")
 
 
 class Policy(Protocol):
@@ -107,15 +110,23 @@ def run_episode(
     robot: Any = env.unwrapped
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
-    start_x = float(info["x_position"])
+    commanded = "command" in info  # a velocity-command task: it walks any way in the plane
+    position = data.qpos[:2].copy()  # every robot's free or slide joints lead with x (and y)
+    start_x, path = float(info.get("x_position", position[0])), 0.0
     total, length, speeds, forces, velocities, targets, angles = 0.0, 0, [], [], [], [], []
-    done, flipped = False, False
+    tracking: dict[str, list[float]] = {key: [] for key in TRACKING_KEYS}
+    done, flipped, terminated = False, False, False
     while not done:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
         total += float(reward)
         length += 1
         done = terminated or truncated
         speeds.append(info.get("x_velocity", np.nan))
+        if commanded:
+            path += float(np.linalg.norm(data.qpos[:2] - position))
+            position = data.qpos[:2].copy()
+            for key in TRACKING_KEYS:
+                tracking[key].append(float(info[key]))
         forces.extend(info["actuator_force"])
         velocities.extend(info["actuator_velocity"])
         if "cpg_output" in info:
@@ -128,13 +139,16 @@ def run_episode(
     force = np.array(forces)
     rate = 1.0 / model.opt.timestep
     frequencies, sm_terms = metrics.smoothness_spectrum(force, rate)
-    distance = float(info["x_position"]) - start_x
+    # Forward progress; of a commanded robot the path walked in the plane, whichever way.
+    distance = path if commanded else float(info["x_position"]) - start_x
     return {
         "return": total,
         "length": length,
         "forward_speed": float(np.nanmean(speeds)),
         "distance": distance,
         "flipped": flipped,
+        "fell": bool(terminated),  # ended by the robot's own termination, not the time limit
+        **({key: float(np.mean(v)) for key, v in tracking.items()} if commanded else {}),
         "command_change": metrics.command_change(force),
         "command_jerk": metrics.command_jerk(force),
         "max_command_jump": metrics.max_command_jump(force),
@@ -241,7 +255,9 @@ def summarise(
         "mean_length": mean("length"),
         "mean_forward_speed": mean("forward_speed"),
         "flipped_fraction": mean("flipped"),
+        "fall_rate": mean("fell"),
         **{f"mean_{key}": mean(key) for key in EPISODE_KEYS},
+        **{f"mean_{key}": mean(key) for key in TRACKING_KEYS if key in results[0]},
         "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
     }
 
@@ -341,6 +357,11 @@ COLUMNS = (  # (JSON key, header, format): what the table prints, per episode an
     ("saturated_fraction", "at limit", "10.2f"),
     ("cost_of_transport", "CoT", "9.3f"),
     ("flipped", "flipped", "9.1f"),
+    ("fell", "fell", "6.1f"),
+)
+TRACKING_COLUMNS = (  # of a velocity-command task only
+    ("tracking_error_lin_vel", "v err", "8.3f"),
+    ("tracking_error_ang_vel", "yaw err", "9.3f"),
 )
 
 
@@ -351,17 +372,19 @@ def print_table(result: dict[str, Any], source: str) -> None:
         f"{source}: {result['env_id']}, {plural(len(rows), 'episode')}, seed {result['seed']}, "
         f"{'deterministic' if result['deterministic'] else 'stochastic'}"
     )
-    print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in COLUMNS))
+    columns = COLUMNS + (TRACKING_COLUMNS if TRACKING_KEYS[0] in rows[0] else ())
+    print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in columns))
     for k, row in enumerate(rows):
-        print(f"{k:>8}" + "".join(f"{row[key]:>{fmt}}" for key, _, fmt in COLUMNS))
-    means = {key: result.get(f"mean_{key}") for key, _, _ in COLUMNS}
-    means["flipped"] = result["flipped_fraction"]
-    print(f"{'mean':>8}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in COLUMNS))
+        print(f"{k:>8}" + "".join(f"{row[key]:>{fmt}}" for key, _, fmt in columns))
+    means = {key: result.get(f"mean_{key}") for key, _, _ in columns}
+    means["flipped"], means["fell"] = result["flipped_fraction"], result["fall_rate"]
+    print(f"{'mean':>8}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in columns))
     print(f"{'std':>8}{result['std_return']:>12.1f}")
     print(
         "F: actuator force per physics step (action units); Sm: CAPS smoothness (Sm>10Hz: "
         "its part above 10 Hz); at limit: share of forces at the actuator's limit; "
-        "CoT: cost of transport (inf: did not move forward); flipped: the torso turned "
+        "CoT: cost of transport (inf: did not move forward; of a commanded robot over the "
+        "path walked); fell: ended by the robot's termination; flipped: the torso turned "
         "upside down (mean: fraction of episodes)"
     )
 

@@ -61,6 +61,7 @@ RECORD_KEYS = (
     "mean_return", "std_return", "mean_length", "mean_forward_speed", "mean_command_change",
     "mean_command_jerk", "mean_smoothness_sm", "mean_max_command_jump", "mean_cost_of_transport",
     "mean_smoothness_sm_above_10hz", "mean_saturated_fraction", "flipped_fraction",
+    "fall_rate", "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel",
 )  # fmt: skip
 
 

@@ -180,3 +180,50 @@ def test_an_episode_counts_as_flipped_once_the_torso_is_upside_down(at, flipped)
     assert summarise("x", True, 0, [result, {**result, "flipped": False}])["flipped_fraction"] == (
         0.5 if flipped else 0.0
     )
+
+
+class _Zero:
+    """A policy that always sends the zero action (the Go1 raw twin stands at home)."""
+
+    env_id = "cpg_env/Go1Raw-v0"
+
+    def __init__(self, **env_kwargs):
+        self.env_kwargs = env_kwargs
+
+    def act(self, obs, deterministic=True):
+        return np.zeros(12, dtype=np.float32)
+
+
+def test_a_commanded_robot_reports_its_tracking_errors_and_falls():
+    import gymnasium as gym
+
+    import cpg_env  # noqa: F401
+    from agents.evaluate import run_episode, summarise
+
+    # Standing still at home under a fixed command of 0.5 m/s forward: the planar error is the
+    # command itself and the path walked is next to nothing, computed here step by step.
+    agent = _Zero(command=[0.5, 0.0, 0.0])
+    env = gym.make(agent.env_id, max_episode_steps=50, **agent.env_kwargs)
+    errors, (_, info) = [], env.reset(seed=3)
+    for _ in range(50):
+        *_, info = env.step(agent.act(None))
+        errors.append((info["tracking_error_lin_vel"], info["tracking_error_ang_vel"]))
+    result = run_episode(env, agent, seed=3, deterministic=True)
+    assert result["tracking_error_lin_vel"] == pytest.approx(np.mean([e[0] for e in errors]))
+    assert result["tracking_error_ang_vel"] == pytest.approx(np.mean([e[1] for e in errors]))
+    assert 0.4 < result["tracking_error_lin_vel"] < 0.6 and result["distance"] < 0.05
+    assert result["fell"] is False
+    summary = summarise(agent.env_id, True, 3, [result, {**result, "fell": True}])
+    assert summary["fall_rate"] == 0.5
+    assert summary["mean_tracking_error_lin_vel"] == pytest.approx(result["tracking_error_lin_vel"])
+
+
+def test_a_robot_without_a_command_reports_no_tracking_error():
+    from agents.evaluate import summarise
+
+    episode = {"return": 1.0, "length": 1, "forward_speed": 0.0, "flipped": False, "fell": False}
+    episode.update({key: 0.0 for key in ("command_change", "command_jerk", "max_command_jump")})
+    episode.update(smoothness_sm=0.0, smoothness_sm_above_10hz=0.0, saturated_fraction=0.0,
+                   cost_of_transport=1.0)  # fmt: skip
+    summary = summarise("cpg_env/Swimmer-v0", True, 0, [episode])
+    assert summary["fall_rate"] == 0.0 and "mean_tracking_error_lin_vel" not in summary
