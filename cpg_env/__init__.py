@@ -9,6 +9,7 @@ It imports neither Stable-Baselines3 nor torch.
 from gymnasium.envs.registration import register, registry
 
 from cpg_env.cpg import CPG, BatchCPG
+from cpg_env.foot_space import FOOT_SPACE_IDS
 from cpg_env.robots import ROBOTS
 from cpg_env.wrappers import CPGAction
 
@@ -29,3 +30,8 @@ for _robot in ROBOTS.values():
                 kwargs={"robot": _robot.name},
                 max_episode_steps=_robot.max_episode_steps,
             )
+
+# The foot-space CPG's ids (cpg_env.foot_space): no raw twin of their own, no native vector env.
+for _id, (_entry, _steps) in FOOT_SPACE_IDS.items():
+    if _id not in registry:
+        register(id=_id, entry_point=_entry, max_episode_steps=_steps)

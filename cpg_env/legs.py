@@ -49,6 +49,7 @@ class LegGeometry:
         foot_radius: radius of the foot sphere, m (the sole is this far below the centre).
         ranges: ``(3, 2)`` joint ranges (low, high) in rad: abduction, hip pitch, knee. The
             knee range lies on one side of zero; its sign is the side the knee bends to.
+        joints: names of the abduction, hip-pitch and knee joints (empty if not from a model).
     """
 
     name: str
@@ -59,6 +60,7 @@ class LegGeometry:
     calf: float
     foot_radius: float
     ranges: FloatArray
+    joints: tuple[str, ...] = ()
 
     @classmethod
     def from_model(
@@ -99,6 +101,7 @@ class LegGeometry:
             calf=float(-model.geom_pos[geom.id][2]),
             foot_radius=float(model.geom_size[geom.id][0]),
             ranges=ranges,
+            joints=tuple(model.joint(j).name for j in joints),
         )
 
     @staticmethod

@@ -1,0 +1,421 @@
+"""The foot-space CPG of CPG-RL (Bellegarda and Ijspeert, RA-L 2022): one oscillator per leg
+whose amplitude and phase draw that foot's trajectory, turned into joint targets by the legs'
+inverse kinematics at every physics step. Equations, defaults and their sources, and what
+differs from the paper: docs/foot_space.md.
+
+:class:`FootSpaceCPG` wraps any MuJoCo legged robot with hip-thigh-calf legs on position servos
+(:mod:`cpg_env.legs`); :func:`make_go1_foot` is ``cpg_env/Go1Foot-v0``, the Go1's velocity
+command task under it.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco import MujocoEnv
+from numpy.typing import ArrayLike, NDArray
+
+from cpg_env.cpg import CPG, phase_shifts_for
+from cpg_env.legs import Legs
+from cpg_env.wrappers import SERVO, actuator_kinds
+
+__all__ = [
+    "FOOT_SPACE_IDS",
+    "FOOT_SPACE_KWARGS",
+    "GAITS",
+    "GO1_FOOT_OPEN_LOOP",
+    "LEG_COUPLING",
+    "FootSpaceCPG",
+    "FootTrajectory",
+    "make_go1_foot",
+]
+
+FloatArray = NDArray[np.float64]
+
+QUADRUPED_LEGS = ("FR", "FL", "RR", "RL")
+# Leg phases (rad) of FR, FL, RR, RL, the phase of a leg being where its swing starts. The same
+# patterns as the Go1's joint-space presets (cpg_env.robots.go1, its thighs' phases).
+GAITS: Mapping[str, tuple[float, float, float, float]] = {
+    "trot": (0.0, np.pi, np.pi, 0.0),  # diagonal pairs together
+    "pace": (0.0, np.pi, 0.0, np.pi),  # same-side pairs together
+    "bound": (0.0, 0.0, np.pi, np.pi),  # front pair, then rear pair
+    "walk": (np.pi, 0.0, 0.5 * np.pi, 1.5 * np.pi),  # one foot at a time: FL, RR, FR, RL
+    "pronk": (0.0, 0.0, 0.0, 0.0),  # all four together
+}
+# A tree (FR-FL, FR-RR, FL-RL): every set of phase shifts on it is consistent, learned ones too.
+LEG_COUPLING = ((0, 1), (0, 2), (1, 3))
+
+
+@dataclass(frozen=True)
+class FootTrajectory:
+    """CPG-RL's map from an oscillator's amplitude ``r`` and phase ``theta`` to a foot target.
+
+    Relative to the nominal foot position ``(x0, y0, -height)`` (in the trunk frame, from the
+    leg's abduction joint)::
+
+        x = x0 - step_length (r - 1) cos(theta)
+        y = y0
+        z = -height + ground_clearance sin(theta)      where sin(theta) > 0 (swing)
+            -height + ground_penetration sin(theta)    elsewhere (stance)
+
+    so ``r`` in ``[1, 2]`` sets the step from zero to ``2 step_length`` long; the foot moves
+    forward in swing and back in stance. Lengths in m.
+
+    Attributes:
+        step_length: CPG-RL's ``d_step``, the largest half step.
+        height: CPG-RL's ``h``, the foot's nominal depth below the hip.
+        ground_clearance: ``g_c``, the swing foot's highest rise above nominal.
+        ground_penetration: ``g_p``, the stance foot's deepest push below nominal.
+        nominal_xy: ``(legs, 2)`` foot positions ``(x0, y0)`` relative to the abduction joints.
+    """
+
+    step_length: float
+    height: float
+    ground_clearance: float
+    ground_penetration: float
+    nominal_xy: FloatArray
+
+    def targets(self, r: FloatArray, theta: FloatArray, hip: FloatArray) -> FloatArray:
+        """Foot targets ``(..., legs, 3)`` in the trunk frame of ``r``, ``theta`` ``(..., legs)``
+        and the legs' abduction joints ``hip`` ``(legs, 3)``."""
+        sin = np.sin(theta)
+        rise = np.where(sin > 0.0, self.ground_clearance, self.ground_penetration) * sin
+        out = np.empty((*r.shape, 3))
+        out[..., 0] = (
+            hip[:, 0] + self.nominal_xy[:, 0] - self.step_length * (r - 1.0) * np.cos(theta)
+        )
+        out[..., 1] = hip[:, 1] + self.nominal_xy[:, 1]
+        out[..., 2] = hip[:, 2] - self.height + rise
+        return out
+
+
+def _range(name: str, spec: Any, size: int) -> tuple[FloatArray, FloatArray]:
+    """A learned input's ``{"low", "high"}`` as ``size`` values each, checked."""
+    if not isinstance(spec, Mapping) or set(spec) != {"low", "high"}:
+        raise ValueError(f"{name} must be a range {{'low': ..., 'high': ...}}, got {spec!r}")
+    low, high = (
+        np.broadcast_to(np.asarray(spec[k], dtype=float), (size,)).copy() for k in ("low", "high")
+    )
+    if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))) or np.any(high < low):
+        raise ValueError(f"{name} must have finite low <= high, got {low} and {high}")
+    return low, high
+
+
+def _length(name: str, value: Any) -> float:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
+        raise ValueError(f"{name} must be a number >= 0 (m), got {value!r}")
+    return float(value)
+
+
+class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
+    """Drive a legged MuJoCo robot through CPG-RL's foot-space CPG: one oscillator per leg.
+
+    The action ``Box(-1, 1, (k,), float32)`` is ``[amplitude (legs) | frequency (legs) | phase
+    shifts (3, only with gait=None)]``, each mapped affinely from ``[-1, 1]`` onto its range and
+    held over the env step. At every physics step the oscillators advance exactly (one
+    :class:`~cpg_env.CPG` of ``legs`` channels: ``r'' = a (a/4 (mu - r) - r')`` and ``theta' =
+    2 pi f`` plus the phase coupling), :class:`FootTrajectory` gives each foot's target, the
+    legs' analytic IK (:class:`~cpg_env.legs.Legs`) its joint angles, and these are the targets
+    of the robot's own position servos.
+
+    Observation: the robot's, then ``r / amplitude_high``, ``r' / (a/2 amplitude_high)``,
+    ``sin(theta)`` and ``cos(theta)``, one per leg each (:attr:`observation_structure`).
+    info: the robot's, plus ``ik_projected`` (how many foot targets of this step, over physics
+    steps and legs, were out of reach and projected onto the workspace), ``foot_target``
+    ``(frame_skip, legs, 3)`` (trunk frame, m), ``actuator_force`` ``(frame_skip, nu)`` and
+    ``cpg_state`` ``[theta | r | r']``. The robot's step is called with a zero action and its
+    reward kept: the robot must charge no cost on the action itself (the Go1's task charges
+    the applied torques).
+
+    Args:
+        env: the robot: a Gymnasium ``MujocoEnv`` that steps through ``do_simulation``, with a
+            position servo on every leg joint.
+        legs: the legs' names (read by :meth:`Legs.from_model`) or a :class:`Legs`.
+        gait: a phase pattern of :data:`GAITS` (four legs FR, FL, RR, RL), or None to learn
+            the phase shifts of :data:`LEG_COUPLING` in ``[-pi, pi]``.
+        amplitude: range of CPG-RL's ``mu``, the amplitude target (dimensionless).
+        frequency: range of each leg's frequency ``f``, Hz.
+        step_length, height, ground_clearance, ground_penetration: :class:`FootTrajectory`, m.
+        nominal_xy: ``(x0, y0)`` per leg or for all, m, relative to the abduction joint;
+            default ``(0, +-hip_offset)``, each foot under its thigh joint.
+        amplitude_rate: ``a``, 1/s.
+        coupling_rate: the phase coupling's rate, 1/s (:class:`~cpg_env.CPG`'s ``mu``).
+        init_phase: ``"random"``: the gait's phases plus one offset uniform in ``[0, 2 pi)``
+            (each leg's own with gait=None) from the env's ``np_random``; or fixed phases, rad.
+
+    Example:
+        >>> import gymnasium as gym, cpg_env
+        >>> env = gym.make("cpg_env/Go1Foot-v0")
+        >>> env.action_space
+        Box(-1.0, 1.0, (8,), float32)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.shape   # the Go1's 52 values, then r, r', sin and cos of the 4 oscillators
+        (68,)
+        >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        >>> info["foot_target"].shape, info["ik_projected"]
+        ((10, 4, 3), 0)
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        *,
+        legs: Sequence[str] | Legs = QUADRUPED_LEGS,
+        gait: str | None = "trot",
+        amplitude: Mapping[str, Any] | None = None,
+        frequency: Mapping[str, Any] | None = None,
+        step_length: float = 0.15,
+        height: float = 0.30,
+        ground_clearance: float = 0.07,
+        ground_penetration: float = 0.01,
+        nominal_xy: ArrayLike | None = None,
+        amplitude_rate: float = 150.0,
+        coupling_rate: float = 5.0,
+        init_phase: Any = "random",
+    ) -> None:
+        settings = {k: v for k, v in locals().items() if k in FOOT_SPACE_KWARGS}
+        gym.utils.EzPickle.__init__(self, env, **settings)
+        super().__init__(env)
+        robot = env.unwrapped
+        if not isinstance(robot, MujocoEnv):
+            raise ValueError(f"env must be a Gymnasium MujocoEnv, got {type(robot).__name__}")
+        self._model, self._data = robot.model, robot.data
+        self._frame_skip = int(robot.frame_skip)
+        self.legs = legs if isinstance(legs, Legs) else Legs.from_model(robot.model, legs)
+        n = len(self.legs.names)
+        self._servos = self._leg_servos(robot.model)
+        self.trajectory = FootTrajectory(
+            _length("step_length", step_length),
+            _length("height", height),
+            _length("ground_clearance", ground_clearance),
+            _length("ground_penetration", ground_penetration),
+            self._nominal_xy(nominal_xy),
+        )
+        coupling = [list(pair) for pair in LEG_COUPLING[: n - 1]] if n == 4 else "chain"
+        dt = float(robot.model.opt.timestep)
+        self.cpg = CPG(
+            n, R=1.0, omega=0.0, mu=coupling_rate, a=amplitude_rate, dt=dt, coupling=coupling
+        )
+        self.gait = gait
+        self._build_action(gait, amplitude, frequency)
+        self._build_observation(env.observation_space)
+        self._init_phase = init_phase
+        if not (isinstance(init_phase, str) and init_phase == "random"):
+            self._init_phase = np.broadcast_to(np.asarray(init_phase, dtype=float), (n,)).copy()
+        self._zero_action = np.zeros(tuple(env.action_space.shape or ()))
+        self._commands = np.zeros((self._frame_skip, robot.model.nu))
+        self._forces = np.zeros((self._frame_skip, robot.model.nu))
+        self._states = np.zeros((self._frame_skip, 5 * n))
+        robot.do_simulation = self._do_simulation  # type: ignore[method-assign]
+
+    # ------------------------------------------------------------------ set-up
+    def _leg_servos(self, model: mujoco.MjModel) -> NDArray[np.intp]:
+        """Actuator of each leg joint, ``(legs * 3,)`` in leg order; each must be a servo."""
+        joint_actuator = {int(model.actuator_trnid[i, 0]): i for i in range(model.nu)}
+        kinds = actuator_kinds(model)
+        out = []
+        for leg in self.legs.geometries:
+            if len(leg.joints) != 3:
+                raise ValueError(f"leg {leg.name}: its LegGeometry must name its 3 joints")
+            for name in leg.joints:
+                act = joint_actuator.get(model.joint(name).id)
+                if act is None or kinds[act] != SERVO:
+                    got = "no actuator" if act is None else f"a {kinds[act]}"
+                    raise ValueError(
+                        f"leg {leg.name}: joint {name!r} needs a position servo, got {got}"
+                    )
+                out.append(act)
+        return np.array(out)
+
+    def _nominal_xy(self, nominal_xy: ArrayLike | None) -> FloatArray:
+        n = len(self.legs.names)
+        if nominal_xy is None:
+            return np.stack([np.zeros(n), self.legs.side * self.legs.hip_offset], axis=1)
+        arr = np.asarray(nominal_xy, dtype=float)
+        if arr.shape not in ((2,), (n, 2)) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"nominal_xy must be finite, (2,) or ({n}, 2), got {nominal_xy!r}")
+        return np.broadcast_to(arr, (n, 2)).copy()
+
+    def _build_action(
+        self, gait: str | None, amplitude: Mapping[str, Any] | None, frequency: Any
+    ) -> None:
+        """The affine map from action to the CPG's inputs, ``u = u0 + action @ U``."""
+        n, m = self.cpg.n, self.cpg.m
+        slices = self.cpg.input_slices
+        amp = _range("amplitude", AMPLITUDE if amplitude is None else amplitude, n)
+        freq = _range("frequency", FREQUENCY if frequency is None else frequency, n)
+        blocks = [
+            ("amplitude", slices["R"], *amp, 1.0),
+            ("frequency", slices["omega"], *freq, 2 * np.pi),  # Hz to rad/s
+        ]
+        u0 = np.zeros(slices["offset"].stop)
+        if gait is None:
+            blocks.append(("phase_shift", slices["dp"], np.full(m, -np.pi), np.full(m, np.pi), 1.0))
+        elif gait in GAITS and n == 4:
+            u0[slices["dp"]] = phase_shifts_for(GAITS[gait], [list(p) for p in LEG_COUPLING])
+        else:
+            raise ValueError(
+                f"gait must be one of {sorted(GAITS)} (four legs) or None, got {gait!r}"
+            )
+        low, high = np.concatenate([b[2] for b in blocks]), np.concatenate([b[3] for b in blocks])
+        if np.any(low[:n] < 0):
+            raise ValueError(f"amplitude['low'] must be >= 0, got {low[:n]}")
+        columns = np.concatenate([np.arange(u0.size)[where] for _, where, *_ in blocks])
+        scale = np.concatenate([np.full(b[2].size, b[4]) for b in blocks])
+        self._U = np.zeros((low.size, u0.size))
+        self._U[np.arange(low.size), columns] = (high - low) / 2 * scale
+        u0[columns] = (high + low) / 2 * scale
+        self._u0 = u0
+        self._u_reset = u0.copy()
+        self._u_reset[slices["R"]] = 1.0  # start at zero step length: r = 1, r' = 0
+        self.action_layout = tuple((name, b_low, b_high) for name, _, b_low, b_high, _ in blocks)
+        self.action_space = spaces.Box(-1.0, 1.0, (low.size,), np.float32)
+        self._amp_high = max(float(high[:n].max()), 1e-9)
+
+    def _build_observation(self, base: spaces.Space) -> None:
+        if not isinstance(base, spaces.Box) or len(base.shape) != 1:
+            raise ValueError(f"the robot's observation space must be a 1-d Box, got {base}")
+        n = self.cpg.n
+        self._feature_scale = np.concatenate(
+            [np.full(n, 1.0 / self._amp_high), np.full(n, 2.0 / (self._amp_high * self.cpg.a))]
+        )
+        self.observation_space = spaces.Box(
+            np.concatenate([np.broadcast_to(base.low, base.shape), np.full(4 * n, -np.inf)]),
+            np.concatenate([np.broadcast_to(base.high, base.shape), np.full(4 * n, np.inf)]),
+            dtype=np.float64,
+        )
+        self.observation_structure = {
+            "robot": int(base.shape[0]),
+            "amplitude": n,
+            "amplitude_rate": n,
+            "sin_phase": n,
+            "cos_phase": n,
+        }
+
+    # ------------------------------------------------------------------ stepping
+    def _commands_of_cpg(self) -> int:
+        """Advance the CPG over one env step; servo targets of every physics step into
+        ``self._commands``; return how many foot targets were projected."""
+        n, states = self.cpg.n, self._states
+        for row in states:
+            self.cpg.update()
+            row[:] = self.cpg.state[0]
+        theta, r = states[:, :n], states[:, n : 2 * n]
+        self._targets = self.trajectory.targets(r, theta, self.legs.hip)
+        q, projected = self.legs.ik(self._targets)
+        self._commands[:, self._servos] = q.reshape(self._frame_skip, -1)
+        return int(projected.sum())
+
+    def _do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
+        """Stands in for the robot's ``do_simulation``: one servo target per physics step."""
+        model, data = self._model, self._data
+        for command, applied in zip(self._commands, self._forces, strict=True):
+            data.ctrl[:] = command
+            mujoco.mj_step(model, data)
+            applied[:] = data.actuator_force
+        mujoco.mj_rnePostConstraint(model, data)
+
+    def _observation(self, obs: np.ndarray, state: FloatArray) -> FloatArray:
+        n = self.cpg.n
+        theta = state[:n]
+        scaled = np.concatenate([state[n : 2 * n], state[3 * n : 4 * n]]) * self._feature_scale
+        return np.concatenate([obs, scaled, np.sin(theta), np.cos(theta)])
+
+    def _cpg_state(self, state: FloatArray) -> FloatArray:
+        n = self.cpg.n
+        return np.concatenate([state[:n], state[n : 2 * n], state[3 * n : 4 * n]])
+
+    def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape or not np.all(np.isfinite(action)):
+            raise ValueError(
+                f"action must be {self.action_space.shape} finite values, got {action!r}"
+            )
+        action = np.minimum(np.maximum(action, -1.0), 1.0)
+        self.cpg.set_inputs(self._u0 + action @ self._U, validate=False)
+        projected = self._commands_of_cpg()
+        obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
+        state = self._states[-1]
+        info["ik_projected"] = projected
+        info["foot_target"] = self._targets
+        info["actuator_force"] = self._forces.copy()
+        info["cpg_state"] = self._cpg_state(state)
+        return self._observation(obs, state), float(reward), terminated, truncated, info
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        n = self.cpg.n
+        if isinstance(self._init_phase, str):
+            if self.gait is None:
+                phase = self.np_random.uniform(0.0, 2.0 * np.pi, n)
+            else:
+                phase = np.asarray(GAITS[self.gait]) + self.np_random.uniform(0.0, 2.0 * np.pi)
+        else:
+            phase = self._init_phase
+        self.cpg.set_inputs(self._u_reset, validate=False)
+        self.cpg.reset(phase)
+        state = self.cpg.state[0]
+        info["cpg_state"] = self._cpg_state(state)
+        return self._observation(obs, state), info
+
+    def action_for(self, **values: Any) -> np.ndarray:
+        """The action that sets the learned inputs to the given values (others mid-range), in
+        the constructor's units (mu, Hz, rad): how an open-loop gait is written as a policy."""
+        names = [name for name, _, _ in self.action_layout]
+        unknown = sorted(set(values) - set(names))
+        if unknown:
+            raise ValueError(f"{unknown} are not learned inputs; learned: {names}")
+        parts = []
+        for name, low, high in self.action_layout:
+            value = np.broadcast_to(
+                np.asarray(values.get(name, (low + high) / 2), float), low.shape
+            )
+            if np.any(value < low) or np.any(value > high):
+                raise ValueError(f"{name} must lie in [{low}, {high}], got {value}")
+            half = (high - low) / 2
+            parts.append(
+                np.divide(value - (high + low) / 2, half, out=np.zeros_like(half), where=half > 0)
+            )
+        return np.concatenate(parts).astype(np.float32)
+
+
+AMPLITUDE = {"low": 1.0, "high": 2.0}  # CPG-RL's mu
+FREQUENCY = {"low": 0.0, "high": 6.0}  # Hz
+
+# The keywords of the foot-space layer: FootSpaceCPG's own, but the robot.
+FOOT_SPACE_KWARGS = tuple(
+    name
+    for name in inspect.signature(FootSpaceCPG.__init__).parameters
+    if name not in ("self", "env")
+)
+
+# An open-loop trot (inputs for action_for, default trajectory), the best of 36 settings of
+# height, amplitude and frequency (5 s each, seed 0) and 4 full episodes around it (seeds 0-2):
+# 17.4 to 18.6 m forward in 1000 steps, no fall, no projected target (docs/foot_space.md).
+GO1_FOOT_OPEN_LOOP: dict[str, Any] = {"amplitude": 1.6, "frequency": 3.0}
+
+
+def make_go1_foot(**kwargs: Any) -> FootSpaceCPG:
+    """``cpg_env/Go1Foot-v0``: the Go1's velocity-command task (:class:`~cpg_env.robots.go1.Go1Env`,
+    same reward, termination and observation) under the foot-space CPG. Keywords of
+    :class:`FootSpaceCPG` configure the CPG, the others go to the robot."""
+    from cpg_env.robots.go1 import Go1Env  # the generic layer does not import a robot
+
+    layer = {k: v for k, v in kwargs.items() if k in FOOT_SPACE_KWARGS}
+    robot = {k: v for k, v in kwargs.items() if k not in FOOT_SPACE_KWARGS}
+    return FootSpaceCPG(Go1Env(**robot), **layer)
+
+
+# Ids registered by cpg_env/__init__.py beside the ROBOTS table (entry point, episode steps).
+FOOT_SPACE_IDS: Mapping[str, tuple[str, int]] = {
+    "cpg_env/Go1Foot-v0": ("cpg_env.foot_space:make_go1_foot", 1000),
+}

@@ -1,0 +1,190 @@
+"""The foot-space CPG (cpg_env.foot_space) on cpg_env/Go1Foot-v0.
+
+Oracles: the closed-form critically damped amplitude and the locked phase (written here), the
+trajectory's values at its quarter phases, and MuJoCo's forward kinematics of the servo targets
+(the feet of the commanded pose are on the commanded foot targets).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+
+import cpg_env  # noqa: F401  (registers the ids)
+from cpg_env.foot_space import (
+    GAITS,
+    GO1_FOOT_OPEN_LOOP,
+    LEG_COUPLING,
+    FootSpaceCPG,
+    FootTrajectory,
+    make_go1_foot,
+)
+from cpg_env.robots import go1
+
+ENV_ID = "cpg_env/Go1Foot-v0"
+N_ROBOT = 52  # the Go1's observation
+
+
+def layer(env) -> FootSpaceCPG:
+    while not isinstance(env, FootSpaceCPG):
+        env = env.env
+    return env
+
+
+def test_trajectory_at_its_quarter_phases():
+    traj = FootTrajectory(0.15, 0.3, 0.07, 0.01, np.array([[0.02, -0.08]]))
+    hip = np.array([[0.19, -0.05, 0.0]])
+    theta = np.array([[0.0], [np.pi / 2], [np.pi], [1.5 * np.pi]])
+    got = traj.targets(np.full((4, 1), 1.6), theta, hip)[:, 0]
+    half_step = 0.15 * 0.6
+    expected = [
+        [0.21 - half_step, -0.13, -0.3],  # swing starts behind
+        [0.21, -0.13, -0.3 + 0.07],  # top of the swing
+        [0.21 + half_step, -0.13, -0.3],  # touch-down in front
+        [0.21, -0.13, -0.3 - 0.01],  # deepest in stance
+    ]
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
+
+
+def test_amplitude_and_phase_against_closed_form():
+    env = make_go1_foot(command=(0.5, 0.0, 0.0))
+    foot = layer(env)
+    env.reset(seed=0)
+    theta0 = foot.cpg.phi[:, 0].copy()
+    mu, f = 1.7, 2.5
+    action = foot.action_for(amplitude=mu, frequency=f)
+    # the values the float32 action stands for (ranges [1, 2] and [0, 6] Hz)
+    mu, f = 1.5 + 0.5 * float(action[0]), 3.0 + 3.0 * float(action[4])
+    lam, dt = 150.0 / 2, 0.02
+    for k in range(1, 6):
+        *_, info = env.step(action)
+        t = k * dt
+        state = info["cpg_state"]
+        # from r = 1, r' = 0 towards mu: r = mu + (1 - mu)(1 + lam t) exp(-lam t)
+        r = mu + (1 - mu) * (1 + lam * t) * np.exp(-lam * t)
+        r_dot = (mu - 1) * lam**2 * t * np.exp(-lam * t)
+        np.testing.assert_allclose(state[4:8], r, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(state[8:12], r_dot, rtol=0, atol=1e-9)
+        # started locked to the trot: the coupling stays zero and each phase runs at 2 pi f
+        lag = np.remainder(state[:4] - theta0 - 2 * np.pi * f * t + np.pi, 2 * np.pi) - np.pi
+        np.testing.assert_allclose(lag, 0.0, atol=1e-9)
+
+
+def test_servo_targets_put_the_feet_on_their_targets():
+    """MuJoCo's FK of each physics step's servo targets against the foot targets of the step."""
+    env = make_go1_foot(command=(0.5, 0.0, 0.0))
+    foot = layer(env)
+    env.reset(seed=1)
+    model = env.unwrapped.model
+    data = mujoco.MjData(model)
+    feet = [model.geom(leg).id for leg in go1.LEGS]
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        *_, info = env.step(rng.uniform(-1, 1, 8))
+        assert info["ik_projected"] == 0
+        for command, targets in zip(foot._commands, info["foot_target"], strict=True):
+            data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
+            data.qpos[7:] = command  # actuator order is qpos[7:] order on the Go1
+            mujoco.mj_kinematics(model, data)
+            np.testing.assert_allclose(data.geom_xpos[feet], targets, rtol=0, atol=1e-9)
+
+
+def test_gymnasium_check_env():
+    env = gym.make(ENV_ID)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=r".*Box observation space (min|max)imum value")
+        warnings.filterwarnings("ignore", message=r".*is different from the unwrapped version")
+        gym_check_env(layer(env), skip_render_check=True)
+
+
+def test_sb3_check_env_without_warnings():
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make(ENV_ID)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(env, warn=True, skip_render_check=True)
+
+
+def rollout(seed, steps=40, **kwargs):
+    env = gym.make(ENV_ID, **kwargs)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert isinstance(reward, float) and isinstance(terminated, bool)
+        assert isinstance(info["ik_projected"], int)
+        out.append(np.append(obs, reward))
+        if terminated or truncated:
+            out.append(env.reset()[0])
+    return np.concatenate(out)
+
+
+def test_seeded_determinism_and_no_nan():
+    a, b, c = rollout(3), rollout(3), rollout(4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.all(np.isfinite(a))
+
+
+def test_out_of_reach_targets_are_counted_and_never_nan():
+    env = gym.make(ENV_ID, height=0.6)  # deeper than the legs reach
+    env.reset(seed=0)
+    for _ in range(5):
+        obs, _, terminated, _, info = env.step(env.action_space.sample())
+        assert info["ik_projected"] == 10 * 4
+        assert np.all(np.isfinite(obs))
+        if terminated:
+            break
+
+
+def test_learned_phase_shifts_lock_the_legs():
+    env = gym.make(ENV_ID, gait=None)
+    foot = layer(env)
+    assert env.action_space.shape == (8 + len(LEG_COUPLING),)
+    env.reset(seed=0)
+    shifts = np.array([0.5, -1.0, 2.0])
+    action = foot.action_for(phase_shift=shifts, frequency=2.0)
+    for _ in range(300):  # 6 s: the tree's slowest locking rate is 5 (2 - sqrt 2) = 2.9 / s
+        env.step(action)
+    phi = foot.cpg.phi[:, 0]
+    lags = [phi[i] - phi[j] for i, j in LEG_COUPLING]
+    np.testing.assert_allclose(np.remainder(np.subtract(lags, shifts) + np.pi, 2 * np.pi) - np.pi,
+                               0.0, atol=1e-6)  # fmt: skip
+
+
+def test_gaits_match_the_go1_joint_space_presets():
+    for name, legs in GAITS.items():
+        np.testing.assert_allclose(legs, go1.GAITS[name][1::3], err_msg=name)  # the thighs
+
+
+def test_bad_keywords_are_refused():
+    with pytest.raises(ValueError, match=r"gait must be one of .* or None, got 'gallop'"):
+        make_go1_foot(gait="gallop")
+    with pytest.raises(ValueError, match=r"frequency must have finite low <= high"):
+        make_go1_foot(frequency={"low": 3.0, "high": 1.0})
+    with pytest.raises(ValueError, match=r"height must be a number >= 0 \(m\), got -0.3"):
+        make_go1_foot(height=-0.3)
+
+
+def test_open_loop_trot_walks_forward():
+    env = gym.make(ENV_ID, command=(0.5, 0.0, 0.0))
+    foot = layer(env)
+    env.reset(seed=0)
+    action = foot.action_for(**GO1_FOOT_OPEN_LOOP)
+    x0 = env.unwrapped.data.qpos[0]
+    projected = 0
+    for step in range(1000):
+        _, _, terminated, truncated, info = env.step(action)
+        projected += info["ik_projected"]
+        assert not terminated, f"fell at step {step}"
+    assert truncated
+    assert env.unwrapped.data.qpos[0] - x0 > 15.0  # 17.9 m measured
+    assert projected == 0
