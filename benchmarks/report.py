@@ -98,15 +98,88 @@ def verdict(p_lo: float, p_hi: float) -> str:
     return "not significant"
 
 
-def load_scores(out: Path, robot: str, variant: str) -> dict[int, dict[int, float]]:
-    """``{checkpoint: {seed: mean_return}}`` of the variant's current config."""
+def load_scores(
+    out: Path, robot: str, variant: str, key: str = "mean_return"
+) -> dict[int, dict[int, float]]:
+    """``{checkpoint: {seed: value of key}}`` (the mean return by default) of the variant's
+    current config; records without ``key`` are left out."""
     sha = config_sha(variant_config(robot, variant, 0, 1))
     scores: dict[int, dict[int, float]] = {}
     for path in sorted(out.glob(f"{robot}_{variant}_s*.jsonl")):
         for r in read_results(path):
-            if r.get("config_sha") == sha:
-                scores.setdefault(r["checkpoint"], {})[r["seed"]] = r["mean_return"]
+            if r.get("config_sha") == sha and key in r:
+                scores.setdefault(r["checkpoint"], {})[r["seed"]] = r[key]
     return scores
+
+
+# Of a velocity-command task: lower is better for each, (record key, header, format).
+TRACKING = (
+    ("mean_tracking_error_lin_vel", "planar velocity error (m/s)", "{:.3f}"),
+    ("mean_tracking_error_ang_vel", "yaw rate error (rad/s)", "{:.3f}"),
+    ("fall_rate", "episodes fallen", "{:.0%}"),
+)
+
+
+def tracking_lines(out: Path, robot: str, targets: list[str]) -> list[str]:
+    """Tracking errors and falls per checkpoint (IQM over seeds, and the targets), for a robot
+    whose records have them (the Go1); nothing for the others."""
+    data = {(key, arm): load_scores(out, robot, arm, key) for key, *_ in TRACKING for arm in ARMS}
+    steps = sorted(set().union(*(set(v) for v in data.values())))
+    if not steps:
+        return []
+    header = " | ".join(f"{arm} {label}" for _, label, _ in TRACKING for arm in ARMS)
+    lines = [
+        "",
+        "Velocity tracking (the evaluation episodes' commands are drawn from the task's ranges, "
+        "the same seeds for both arms), IQM over seeds; lower is better:",
+        "",
+        f"| steps | {header} |",
+        "| ---: |" + " ---: |" * (2 * len(TRACKING)),
+    ]
+    iqm: dict[tuple[str, str, int], float] = {}
+    for step in steps:
+        cells = []
+        for key, _, fmt in TRACKING:
+            for arm in ARMS:
+                values = data[(key, arm)].get(step, {})
+                if values:
+                    iqm[(key, arm, step)] = float(iqm_ci(np.array(list(values.values())))[0])
+                    cells.append(f"{fmt.format(iqm[(key, arm, step)])} (n={len(values)})")
+                else:
+                    cells.append("")
+        lines.append(f"| {step:,} | " + " | ".join(cells) + " |")
+    key = "mean_tracking_error_lin_vel"
+    both = [s for s in steps if (key, "cpg", s) in iqm and (key, "raw", s) in iqm]
+    early = [s for s in both if s <= 200_000]
+    behind = [s for s in early if iqm[(key, "cpg", s)] >= iqm[(key, "raw", s)]]
+    spec = ROBOT_KEYS[robot]
+
+    def pair(s: int, k: str = key, fmt: str = "{:.3f}") -> str:
+        return f"{s:,}: {fmt.format(iqm[(k, 'cpg', s)])} vs {fmt.format(iqm[(k, 'raw', s)])}"
+
+    targets.append(
+        f"- {spec.env_id} tracks better than the raw arm (lower planar velocity error) at 50k to "
+        "200k: "
+        + ("**not yet measured**" if not early else "**missed**" if behind else "**met**")
+        + (f" ({'; '.join(pair(s) for s in early)})." if early else ".")
+    )
+    if 1_000_000 in both:
+        ok = iqm[(key, "cpg", 1_000_000)] <= iqm[(key, "raw", 1_000_000)]
+        verdict_1m = f"**{'met' if ok else 'missed'}** ({pair(1_000_000)})"
+    else:
+        verdict_1m = f"**not yet measured** (runs reach {max(both, default=0):,} steps)"
+    targets.append(f"- {spec.env_id} tracks at least as well at 1M: {verdict_1m}.")
+    last = max(
+        (s for s in steps if ("fall_rate", "cpg", s) in iqm and ("fall_rate", "raw", s) in iqm),
+        default=None,
+    )
+    if last is not None:
+        ok = iqm[("fall_rate", "cpg", last)] <= iqm[("fall_rate", "raw", last)]
+        targets.append(
+            f"- {spec.env_id} falls less often at its last checkpoint: "
+            f"**{'met' if ok else 'missed'}** ({pair(last, 'fall_rate', '{:.0%}')})."
+        )
+    return lines
 
 
 def final_metrics(out: Path, robot: str, variant: str) -> list[dict[str, Any]]:
@@ -155,12 +228,18 @@ def robot_section(out: Path, robot: str, targets: list[str]) -> tuple[list[str],
     open_loop = [r["mean_return"] for r in read_results(out / f"{robot}_open_loop.jsonl")]
     if open_loop:
         lines += ["", f"Open-loop CPG baseline (no learning): {open_loop[-1]:.1f}."]
+    lines += tracking_lines(out, robot, targets)
     lines += _smoothness_lines(out, robot, summary)
     lines += ["", f"![{robot} learning curves](learning_{robot}.png)", ""]
     _plot(robot, curves, open_loop[-1] if open_loop else None)
 
     raw_last = max(curves["raw"], default=None)
-    if raw_last == 1_000_000:
+    if robot not in PUBLISHED_RAW_1M:
+        targets.append(
+            f"- {spec.raw_env_id}: no published raw PPO return at 1M steps to compare with (its "
+            "task and reward are this package's), so the raw arm's strength rests on its tuning."
+        )
+    elif raw_last == 1_000_000:
         raw_mean = float(np.mean(list(curves["raw"][raw_last].values())))
         ok = raw_mean >= PUBLISHED_RAW_1M[robot]
         targets.append(
@@ -295,9 +374,10 @@ def _plot(robot: str, curves: dict[str, dict[int, dict[int, float]]], open_loop:
 
 
 def aggregate_section(out: Path) -> list[str]:
-    """All robots at once, scores normalised by the raw arm's IQM at its last checkpoint."""
+    """The benchmark robots of :data:`PUBLISHED_RAW_1M` at once, scores normalised by the raw
+    arm's IQM at its last checkpoint (a robot of its own task, the Go1, is reported apart)."""
     per_robot = {}
-    for robot in ROBOT_KEYS:
+    for robot in (r for r in ROBOT_KEYS if r in PUBLISHED_RAW_1M):
         curves = {arm: load_scores(out, robot, arm) for arm in ARMS}
         if not curves["raw"]:
             return []
@@ -310,7 +390,8 @@ def aggregate_section(out: Path) -> list[str]:
     lines = [
         "### All robots",
         "",
-        "Scores divided by each robot's raw IQM at its last checkpoint ("
+        "The four benchmark robots (the Go1's task has no published reference); scores divided "
+        "by each robot's raw IQM at its last checkpoint ("
         + ", ".join(f"{r} {n:.1f} at {last:,}" for r, (_, n, last) in per_robot.items())
         + "); seeds common to all robots.",
         "",

@@ -99,3 +99,75 @@ def test_spectrum_figure_names_the_runs_it_lacks(tmp_path):
     last = done.stderr.strip().splitlines()[-1]
     assert last.startswith(f"spectrum.py: no trained model in {tmp_path} for swimmer_cpg__s0, ")
     assert not (tmp_path / "x.png").exists()
+
+
+def _record(out, robot, arm, seed, checkpoint, **numbers):
+    from benchmarks.learning import config_sha, variant_config
+
+    record = {"robot": robot, "arm": arm, "variant": arm, "seed": seed, "checkpoint": checkpoint,
+              "config_sha": config_sha(variant_config(robot, arm, 0, 1)), **numbers}  # fmt: skip
+    with (out / f"{robot}_{arm}_s{seed}.jsonl").open("a") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+def test_tracking_table_and_targets_of_a_commanded_robot(tmp_path):
+    # CPG errors 0.2 and 0.4 at 50k (IQM of two: their mean 0.3), raw 0.5: CPG tracks better;
+    # at 200k CPG 0.6 against raw 0.2: missed there. Falls at 200k: CPG 10 %, raw 30 %.
+    for seed, (e50, e200) in enumerate(((0.2, 0.6), (0.4, 0.6))):
+        _record(
+            tmp_path,
+            "go1",
+            "cpg",
+            seed,
+            50_000,
+            mean_return=1.0,
+            mean_tracking_error_lin_vel=e50,
+            mean_tracking_error_ang_vel=0.1,
+            fall_rate=0.0,
+        )
+        _record(
+            tmp_path,
+            "go1",
+            "cpg",
+            seed,
+            200_000,
+            mean_return=1.0,
+            mean_tracking_error_lin_vel=e200,
+            mean_tracking_error_ang_vel=0.1,
+            fall_rate=0.1,
+        )
+        _record(
+            tmp_path,
+            "go1",
+            "raw",
+            seed,
+            50_000,
+            mean_return=1.0,
+            mean_tracking_error_lin_vel=0.5,
+            mean_tracking_error_ang_vel=0.2,
+            fall_rate=0.0,
+        )
+        _record(
+            tmp_path,
+            "go1",
+            "raw",
+            seed,
+            200_000,
+            mean_return=1.0,
+            mean_tracking_error_lin_vel=0.2,
+            mean_tracking_error_ang_vel=0.2,
+            fall_rate=0.3,
+        )
+    targets: list[str] = []
+    lines = report.tracking_lines(tmp_path, "go1", targets)
+    rows = [line for line in lines if line.startswith("| 50,000") or line.startswith("| 200,000")]
+    assert rows[0].split("|")[2:4] == [" 0.300 (n=2) ", " 0.500 (n=2) "]
+    assert rows[1].split("|")[6:8] == [" 10% (n=2) ", " 30% (n=2) "]
+    assert (
+        "at 50k to 200k: **missed** (50,000: 0.300 vs 0.500; 200,000: 0.600 vs 0.200)"
+        in (targets[0])
+    )
+    assert "**not yet measured** (runs reach 200,000 steps)" in targets[1]
+    assert "falls less often at its last checkpoint: **met** (200,000: 10% vs 30%)" in targets[2]
+    # a robot whose records have no tracking errors gets no table
+    assert report.tracking_lines(tmp_path, "swimmer", []) == []
