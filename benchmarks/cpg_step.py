@@ -95,7 +95,7 @@ def numpy_batch(n: int, batch_size: int) -> BatchCPG:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=7, help="timing repeats; the median is kept")
     parser.add_argument("--threads", type=int, default=1, help="torch threads for the batch")
     args = parser.parse_args()
     torch = cpg_module._import_torch()

@@ -29,9 +29,14 @@ def steps_per_second(env: gym.Env, actions: np.ndarray) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--ids", nargs="*", default=list(cpg_env.ENV_IDS))
+    parser.add_argument("--steps", type=int, default=20000, help="env steps per timing")
+    parser.add_argument("--repeats", type=int, default=5, help="timing repeats; the median is kept")
+    parser.add_argument(
+        "--ids",
+        nargs="*",
+        default=list(cpg_env.ENV_IDS),
+        help="CPG ids to time against their raw twins (default all)",
+    )
     args = parser.parse_args()
 
     print(f"{'robot':<26}{'raw steps/s':>12}{'CPG steps/s':>12}{'ratio':>8}")

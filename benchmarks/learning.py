@@ -393,13 +393,30 @@ def run_all(args: argparse.Namespace) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--robots", nargs="+", choices=sorted(ROBOT_KEYS), default=list(ROBOT_KEYS))
-    parser.add_argument("--variants", nargs="+", default=list(ARMS))
-    parser.add_argument("--seeds", nargs="+", type=int)
-    parser.add_argument("--checkpoints", nargs="+", type=int)
-    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument(
+        "--robots",
+        nargs="+",
+        choices=sorted(ROBOT_KEYS),
+        default=list(ROBOT_KEYS),
+        help="robots to run (config keys)",
+    )
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        default=list(ARMS),
+        help="cpg, raw, or variants of benchmarks/variants.yaml",
+    )
+    parser.add_argument("--seeds", nargs="+", type=int, help="training seeds")
+    parser.add_argument(
+        "--checkpoints", nargs="+", type=int, help="env steps at which each run is evaluated"
+    )
+    parser.add_argument(
+        "--episodes", type=int, default=10, help="evaluation episodes per checkpoint"
+    )
     parser.add_argument("--jobs", type=int, default=2, help="training runs at a time")
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "benchmarks" / "results", help="results folder"
+    )
     parser.add_argument("--tune", action="store_true", help="tuning trials (seed 100, 200k)")
     parser.add_argument("--report", action="store_true", help="only write docs from results")
     parser.add_argument(

@@ -144,14 +144,32 @@ def search(args: argparse.Namespace) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("robot", choices=sorted(ROBOT_KEYS))
-    parser.add_argument("--samples", type=int, default=150)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--gains", nargs=2, type=float, metavar=("LOW", "HIGH"))
-    parser.add_argument("--grid", action="append", default=[], metavar="NAME=LOW:HIGH:COUNT")
-    parser.add_argument("--top", type=int, default=3)
-    parser.add_argument("--json", type=Path)
+    parser.add_argument("robot", choices=sorted(ROBOT_KEYS), help="the robot's config key")
+    parser.add_argument("--samples", type=int, default=150, help="random fixed settings, one episode each")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random settings")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a gymnasium.make keyword, value as YAML, e.g. mode=torque or gait=pace (repeatable)",
+    )
+    parser.add_argument(
+        "--gains",
+        nargs=2,
+        type=float,
+        metavar=("LOW", "HIGH"),
+        help="position mode: each sample draws a PD gain factor log-uniformly in [LOW, HIGH] (kp = factor x the default, kd = kp / 10)",
+    )
+    parser.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=LOW:HIGH:COUNT",
+        help="a grid instead of random samples: COUNT values of input NAME from LOW to HIGH (repeatable)",
+    )
+    parser.add_argument("--top", type=int, default=3, help="the best settings scored again on 10 episodes and listed")
+    parser.add_argument("--json", type=Path, help="write the best settings here")
     args = parser.parse_args()
     result = search(args)
     print(

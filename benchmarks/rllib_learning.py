@@ -179,15 +179,23 @@ def throughput(runners: list[int], envs: int, iterations: int, repeats: int) -> 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
-    parser.add_argument("--learning", action="store_true")
-    parser.add_argument("--throughput", action="store_true")
-    parser.add_argument("--robot", choices=["swimmer", "ant"], default="swimmer")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--total-timesteps", type=int, default=300_000)
-    parser.add_argument("--runners", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--learning", action="store_true", help="train the learning runs")
+    parser.add_argument(
+        "--throughput", action="store_true", help="measure sampling throughput by env runners"
+    )
+    parser.add_argument(
+        "--robot", choices=["swimmer", "ant"], default="swimmer", help="which robot's RLlib config"
+    )
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
+    parser.add_argument(
+        "--total-timesteps", type=int, default=300_000, help="env steps per learning run"
+    )
+    parser.add_argument(
+        "--runners", type=int, nargs="+", default=[1, 2], help="env runner counts to measure"
+    )
     parser.add_argument("--envs", type=int, default=2, help="envs per env runner")
     parser.add_argument("--iterations", type=int, default=8, help="timed, after a warm-up")
-    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=2, help="throughput repeats")
     args = parser.parse_args(argv)
     from agents.rllib_backend import in_loopback_namespace
 

@@ -50,8 +50,15 @@ def episode_forces(run_dir: Path) -> tuple[np.ndarray, float, np.ndarray]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seed", type=int, default=0, help="the benchmark runs' seed")
-    parser.add_argument("--runs", type=Path, default=ROOT / "benchmarks" / "results" / "runs")
-    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "sm_spectrum.png")
+    parser.add_argument(
+        "--runs",
+        type=Path,
+        default=ROOT / "benchmarks" / "results" / "runs",
+        help="folder of the benchmark's run directories",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "docs" / "sm_spectrum.png", help="the PNG to write"
+    )
     args = parser.parse_args()
 
     missing = [

@@ -114,12 +114,20 @@ def ppo(config_path: str, steps: int, overrides: list[str]) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sizes", type=int, nargs="*", default=[1, 4, 16, 64])
+    parser.add_argument(
+        "--sizes", type=int, nargs="*", default=[1, 4, 16, 64], help="numbers of envs to time"
+    )
     parser.add_argument("--env-steps", type=int, default=4000, help="per size, summed over envs")
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--threads", type=int, nargs="*", default=[1, 2])
-    parser.add_argument("--ppo-steps", type=int, default=20000)
-    parser.add_argument("--ids", nargs="*", default=list(cpg_env.ENV_IDS))
+    parser.add_argument("--repeats", type=int, default=3, help="timing repeats; the median is kept")
+    parser.add_argument(
+        "--threads", type=int, nargs="*", default=[1, 2], help="physics thread counts to time"
+    )
+    parser.add_argument(
+        "--ppo-steps", type=int, default=20000, help="env steps of the PPO comparison"
+    )
+    parser.add_argument(
+        "--ids", nargs="*", default=list(cpg_env.ENV_IDS), help="CPG ids to time (default all)"
+    )
     parser.add_argument(
         "--ppo-set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides, both modes"
     )

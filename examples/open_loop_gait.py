@@ -18,8 +18,13 @@ import cpg_env
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--env", default="cpg_env/Swimmer-v0", choices=cpg_env.ENV_IDS)
-    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument(
+        "--env",
+        default="cpg_env/Swimmer-v0",
+        choices=cpg_env.ENV_IDS,
+        help="the CPG robot to drive",
+    )
+    parser.add_argument("--steps", type=int, default=1000, help="env steps to run")
     args = parser.parse_args()
 
     preset = dict(cpg_env.robots.robot_for(args.env).open_loop)

@@ -58,7 +58,9 @@ def simulate(setters: str | tuple[str, ...] | None, values: tuple) -> np.ndarray
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1])
+    parser.add_argument(
+        "--out", type=Path, default=Path(__file__).resolve().parents[1], help="folder for the PNGs"
+    )
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for name, (title, setters, values) in FIGURES.items():

@@ -42,7 +42,7 @@ def commands(env_id: str, seed: int = 0) -> tuple[np.ndarray, np.ndarray | None]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     default = Path(__file__).resolve().parents[1] / "smoothing.png"
-    parser.add_argument("--out", type=Path, default=default)
+    parser.add_argument("--out", type=Path, default=default, help="the PNG to write")
     args = parser.parse_args()
 
     cpg_applied, targets = commands(ENV_ID)
