@@ -130,3 +130,20 @@ ant:
   raw_gsde: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   # The raw arm's partner trial of cpg_stiff: a smaller initial noise.
   raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
+
+go1:
+  # First trials, one per arm, 200k on seed 100 against the configs as first written. The CPG
+  # arm fell in 90 % of episodes at 50k on seed 0 (40 % at 200k): at action 0 its ranges' middle
+  # is a trot of its own (hips swinging 0.1 rad, 1.75 Hz, offsets at home), not the open-loop
+  # trot that walks. cpg_nominal centres every range on that open-loop trot (the registry's
+  # preset): amplitudes 0 to twice the preset's, frequency 2.7 +- 1 Hz, offsets the preset's
+  # +- 0.2 rad (hips) and +- 0.3 rad (thighs, calves).
+  cpg_nominal:
+    arm: cpg
+    set:
+      - "env_kwargs.amplitude={low: 0.0, high: [0.05, 0.6, 0.75, 0.05, 0.6, 0.75, 0.05, 0.6, 0.75, 0.05, 0.6, 0.75]}"
+      - "env_kwargs.frequency={low: 1.7, high: 3.7}"
+      - "env_kwargs.offset={low: [-0.2, 0.316, -2.175, -0.2, 0.316, -2.175, -0.2, 0.928, -2.466, -0.2, 0.928, -2.466], high: [0.2, 0.916, -1.575, 0.2, 0.916, -1.575, 0.2, 1.528, -1.866, 0.2, 1.528, -1.866]}"
+  # The raw arm stood still at home from 50k on (no falls, planar error 0.76 m/s, the size of
+  # the commands). Its partner trial: Playground's PPO entropy cost, 0.01, to keep exploring.
+  raw_ent001: {arm: raw, set: [ppo.ent_coef=0.01]}
