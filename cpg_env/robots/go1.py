@@ -46,6 +46,7 @@ __all__ = [
     "HOME",
     "OBSERVATION_STRUCTURE",
     "REWARD_WEIGHTS",
+    "SCENES",
     "Go1Env",
     "Go1RawEnv",
     "Go1Settings",
@@ -63,6 +64,12 @@ ASSETS_PACKAGE = "envpool_assets_mujoco_large"
 ASSETS_DISTRIBUTION = "envpool-assets-mujoco-large"
 ASSETS_VERSION = "0.4.0"
 SCENE = "mujoco/playground/assets/mujoco_menagerie/unitree_go1/scene.xml"
+# Playground's Go1 rough terrain (scene_mjx_feetonly_rough_terrain.xml): its height map and the
+# hfield size (x and y half-extents, top elevation, base depth; m) that scene gives it. That
+# scene includes Playground's own Go1 (kp 35, 4 ms steps), so the map goes under Menagerie's.
+ROUGH_TERRAIN = "mujoco/playground/assets/mujoco_playground/_src/locomotion/go1/xmls/assets"
+ROUGH_TERRAIN_SIZE = (10.0, 10.0, 0.05, 1.0)
+SCENES = ("flat", "rough")
 INSTALL = 'pip install -e ".[go1]"'
 
 LEGS = ("FR", "FL", "RR", "RL")
@@ -140,8 +147,17 @@ def scene_path() -> Path:
 
 
 @functools.cache
-def _compiled_go1() -> mujoco.MjModel:
+def _compiled_go1(scene: str = "flat") -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(str(scene_path()))
+    if scene == "rough":
+        # The floor plane becomes the height field; its name, material and contact
+        # parameters stay Menagerie's, so the contact sensors and friction are unchanged.
+        root = scene_path().parents[len(Path(SCENE).parts) - 1]  # the package's folder
+        terrain = root / ROUGH_TERRAIN / "hfield.png"
+        spec.add_hfield(name="rough_terrain", file=str(terrain), size=list(ROUGH_TERRAIN_SIZE))
+        floor = spec.geom("floor")
+        floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
+        floor.hfieldname = "rough_terrain"
     found = int(mujoco.mjtConDataField.mjCONDATA_FOUND)
     for kind, name in _CONTACT_SENSORS:
         spec.add_sensor(
@@ -163,10 +179,13 @@ def _compiled_go1() -> mujoco.MjModel:
     return spec.compile()
 
 
-def go1_model() -> mujoco.MjModel:
+def go1_model(scene: str = "flat") -> mujoco.MjModel:
     """A fresh copy of the Go1 model: Menagerie's scene with contact sensors and a ``track``
-    camera (compiled once per process: the meshes take a quarter of a second)."""
-    return copy.copy(_compiled_go1())
+    camera (compiled once per process: the meshes take a quarter of a second); ``scene="rough"``
+    has Playground's rough terrain for a floor (a height field up to 5 cm high)."""
+    if scene not in SCENES:
+        raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {scene!r}")
+    return copy.copy(_compiled_go1(scene))
 
 
 # ---------------------------------------------------------------------------- task
@@ -424,6 +443,8 @@ class Go1Env(MujocoEnv, utils.EzPickle):
         action_scale: rad of target per unit action (Playground's 0.5).
         reset_noise_scale: half-width of the uniform noise on the joint angles (rad) and on all
             velocities at reset.
+        scene: ``"flat"`` (Menagerie's floor plane) or ``"rough"`` (Playground's rough
+            terrain, a height field up to 5 cm high; the robot starts 5 cm higher and drops).
         **kwargs: MujocoEnv's (render_mode, width, height, camera_name, ...).
 
     Example:
@@ -446,6 +467,7 @@ class Go1Env(MujocoEnv, utils.EzPickle):
         tracking_sigma: float = TRACKING_SIGMA,
         action_scale: float = ACTION_SCALE,
         reset_noise_scale: float = 0.1,
+        scene: str = "flat",
         **kwargs: Any,
     ) -> None:
         utils.EzPickle.__init__(
@@ -456,6 +478,7 @@ class Go1Env(MujocoEnv, utils.EzPickle):
             tracking_sigma,
             action_scale,
             reset_noise_scale,
+            scene,
             **kwargs,
         )
         self.task_settings = Go1Settings.create(
@@ -467,17 +490,22 @@ class Go1Env(MujocoEnv, utils.EzPickle):
             reset_noise_scale,
             dt=FRAME_SKIP * 0.002,
         )
+        if scene not in SCENES:
+            raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {scene!r}")
+        self.scene = scene
         kwargs.setdefault("default_camera_config", {"trackbodyid": 1, "distance": 2.0})
         MujocoEnv.__init__(self, str(scene_path()), FRAME_SKIP, observation_space=None, **kwargs)
         self._check_model()
         self.init_qpos = self.model.keyframe("home").qpos.copy()
+        if scene == "rough":
+            self.init_qpos[2] += ROUGH_TERRAIN_SIZE[2]  # above the highest bump
         self.task = Go1Task(self.task_settings)
         self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.observation_space = spaces.Box(-np.inf, np.inf, (_N_OBS,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (12,), np.float32)
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = go1_model()
+        model = go1_model(self.scene)
         # As MujocoEnv does: grow, never shrink, the offscreen framebuffer to the render size.
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
