@@ -7,7 +7,9 @@
         [--envs-per-runner E] ...   (backend rllib: RLlib PPO, on a Ray cluster or locally)
 
 Writes everything into the run directory (default runs/<config>__s<seed>__<timestamp>/) and
-prints a one-line summary. Ctrl-C saves the model and its statistics; --resume continues.
+prints a one-line summary. Ctrl-C (exit 130) and SIGTERM (exit 143) save the model and its
+statistics; --resume continues from the newest complete snapshot. One process at a time
+writes a run directory.
 torch computes on one thread unless --torch-threads says otherwise (agents.threads: its
 default of one per core collapses on cores that other jobs share). A progress bar runs on a
 terminal; elsewhere (a batch job's log) a progress line is printed every 30 s.
@@ -49,6 +51,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )  # fmt: skip
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run")
     parser.add_argument(
+        "--trust-pickle", action="store_true", help="with --resume, load the model.zip and "
+        "vecnormalize.pkl of an older cpg-env: pickles, which can run any code when loaded",
+    )  # fmt: skip
+    parser.add_argument(
         "--set",
         action="append",
         default=[],
@@ -74,6 +80,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if (args.config is None) == (args.resume is None):
         parser.error("give a CONFIG to start a run, or --resume RUN_DIR to continue one")
+    if args.trust_pickle and args.resume is None:
+        parser.error("--trust-pickle goes with --resume")
     if args.resume is not None and (
         args.set or args.seed is not None or args.n_envs or args.device is not None
     ):
@@ -209,6 +217,7 @@ def resume(args: argparse.Namespace) -> dict[str, Any]:
         torch_threads=args.torch_threads,
         progress_bar=not args.no_progress,
         progress_every_s=args.progress_every,
+        trust_pickle=args.trust_pickle,
     )
 
 
@@ -222,7 +231,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
     print(summary_line(summary))
-    return 130 if summary["interrupted"] else 0
+    if not summary["interrupted"]:
+        return 0
+    return 143 if summary.get("signal") == "SIGTERM" else 130
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """Build Stable-Baselines3 objects from a config: vectorised envs, VecNormalize, PPO; and load
-a trained agent back from its run directory with its frozen normalisation statistics.
+a trained agent back from its run directory with its frozen normalisation statistics (PPO
+rebuilt from the config, weights loaded from the snapshot: agents.checkpoint).
 
 ``vec_env: batched`` trains on the native vector env of ``gymnasium.make_vec`` (cpg_env.vector)
 through :class:`BatchedVecEnv`, with SB3's ``VecMonitor`` in place of one ``Monitor`` per env."""
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Agent",
     "BatchedVecEnv",
+    "SpacesEnv",
     "gym_id",
     "load_agent",
     "make_eval_env",
@@ -204,13 +206,7 @@ def make_eval_env(config: dict[str, Any], seed: int) -> VecEnv:
             gym_id(config["env_id"]), n_envs=1, seed=seed, env_kwargs=config["env_kwargs"]
         )
     if config["normalize"]:
-        venv = VecNormalize(
-            venv,
-            gamma=ppo_gamma(config),
-            training=False,
-            norm_reward=False,
-            **{k: v for k, v in config["normalize_kwargs"].items() if k != "norm_reward"},
-        )
+        venv = frozen_normalizer(config, venv)
     return venv
 
 
@@ -239,13 +235,59 @@ def make_model(config: dict[str, Any], env: VecEnv, tensorboard_log: Path | None
     )
 
 
-class Agent:
-    """A trained policy with its frozen observation normalisation: ``act(obs) -> action``."""
+class SpacesEnv(VecEnv):
+    """A VecEnv that only has the spaces of ``num_envs`` envs: enough to build PPO and
+    VecNormalize for a trained agent without creating (or stepping) any env."""
 
-    def __init__(self, model: PPO, normalizer: VecNormalize | None, config: dict[str, Any]) -> None:
+    def __init__(self, num_envs: int, observation_space: Any, action_space: Any) -> None:
+        super().__init__(num_envs, observation_space, action_space)
+
+    def _unused(self, *args: Any, **kwargs: Any) -> Any:
+        raise NotImplementedError("SpacesEnv has no envs to step")
+
+    reset = step_async = step_wait = set_attr = env_method = _unused  # type: ignore
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name == "render_mode":
+            return [None] * self.num_envs
+        raise AttributeError(f"SpacesEnv has no envs, so no attribute {attr_name!r}")
+
+    def close(self) -> None:
+        pass
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False] * self.num_envs
+
+
+def spaces_env(config: dict[str, Any], num_envs: int | None = None) -> SpacesEnv:
+    """:class:`SpacesEnv` with the spaces of the config's env (built once, then closed)."""
+    import cpg_env  # noqa: F401  registers the ids
+
+    env = gym.make(config["env_id"].split(":", 1)[-1], **config["env_kwargs"])
+    try:
+        return SpacesEnv(num_envs or config["n_envs"], env.observation_space, env.action_space)
+    finally:
+        env.close()
+
+
+class Agent:
+    """A trained policy with its frozen observation normalisation: ``act(obs) -> action``.
+
+    ``source`` says what was loaded (``model/ (512 steps)``)."""
+
+    def __init__(
+        self,
+        model: PPO,
+        normalizer: VecNormalize | None,
+        config: dict[str, Any],
+        source: str = "",
+    ) -> None:
         self.model, self.normalizer, self.config = model, normalizer, config
         self.env_id: str = config["env_id"]
         self.env_kwargs: dict[str, Any] = config["env_kwargs"]
+        self.source = source
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         if self.normalizer is not None:
@@ -254,21 +296,61 @@ class Agent:
         return action
 
 
-def load_agent(run_dir: str | Path, best: bool = False, device: str = "cpu") -> Policy:
-    """Load ``model.zip`` (or ``best_model.zip``) with the statistics saved beside it; of an
+def frozen_normalizer(config: dict[str, Any], venv: VecEnv) -> VecNormalize:
+    """The config's VecNormalize around ``venv``, frozen (no updates, no reward scaling)."""
+    return VecNormalize(
+        venv,
+        gamma=ppo_gamma(config),
+        training=False,
+        norm_reward=False,
+        **{k: v for k, v in config["normalize_kwargs"].items() if k != "norm_reward"},
+    )
+
+
+def load_agent(
+    run_dir: str | Path, best: bool = False, device: str = "cpu", *, trust_pickle: bool = False
+) -> Policy:
+    """Load a run's newest complete snapshot (``model/``, or the latest checkpoint if that is
+    missing or damaged; with ``best``, ``best_model/``) with its frozen statistics; of an
     RLlib run (``backend: rllib``), its ``checkpoint/`` (or ``best_checkpoint/``) with its
-    observation filter (:func:`agents.rllib_backend.load_rllib_agent`)."""
+    observation filter (:func:`agents.rllib_backend.load_rllib_agent`).
+
+    PPO is rebuilt from the run's config and the weights loaded into it; nothing is
+    unpickled. The ``model.zip`` and ``vecnormalize.pkl`` of an older cpg-env are pickles,
+    loaded only with ``trust_pickle``.
+    """
+    from agents import checkpoint
+    from agents.rundir import SnapshotError, find_snapshot
+
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
     if config["backend"] == "rllib":
         from agents.rllib_backend import load_rllib_agent
 
         return load_rllib_agent(run_dir, best=best, device=device)
+    try:
+        snapshot, skipped = find_snapshot(run_dir, best=best)
+    except SnapshotError:
+        if trust_pickle and (run_dir / f"{'best_' if best else ''}model.zip").is_file():
+            return load_pickled_agent(run_dir, config, best, device)
+        raise
+    config = {**config, "device": device}
+    venv: VecEnv = spaces_env(config)
+    if config["normalize"]:
+        venv = frozen_normalizer(config, venv)
+    model = make_model(config, venv)
+    checkpoint.restore(model, snapshot.path, optimizer=False)
+    source = f"{snapshot.path.relative_to(run_dir)}/ ({snapshot.steps} steps)"
+    if skipped:
+        source += f"; skipped: {skipped[0]}"
+    normalizer = model.get_vec_normalize_env()
+    return Agent(model, normalizer, config, source)
+
+
+def load_pickled_agent(run_dir: Path, config: dict[str, Any], best: bool, device: str) -> Agent:
+    """``model.zip`` and ``vecnormalize.pkl`` of an older cpg-env (pickles: trusted only)."""
     prefix = "best_" if best else ""
-    model_path = run_dir / f"{prefix}model.zip"
-    if not model_path.is_file():
-        raise ConfigError(f"no {model_path.name} in {run_dir}")
-    model = PPO.load(model_path, device=device)
+    model = PPO.load(run_dir / f"{prefix}model.zip", device=device)
     normalizer = None
     if config["normalize"]:
         stats = run_dir / f"{prefix}vecnormalize.pkl"
@@ -278,4 +360,4 @@ def load_agent(run_dir: str | Path, best: bool = False, device: str = "cpu") -> 
         normalizer = VecNormalize.load(str(stats), dummy)
         normalizer.training = False
         normalizer.norm_reward = False
-    return Agent(model, normalizer, config)
+    return Agent(model, normalizer, config, f"{prefix}model.zip (pickle, trusted)")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import functools
 import inspect
+import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -58,6 +59,9 @@ def default_config() -> dict[str, Any]:
         "checkpoint_freq": 50_000,  # env steps, summed over envs
     }
 
+
+MAX_ENVS = 4096  # a bound on n_envs: a Go1 env holds about 1 MB, and each needs its own state
+MAX_SEED = 2**32 - 1
 
 # PPO arguments a config may set (everything but what train.py wires itself). Read from the
 # signature on first use, so that a config without a ``ppo`` section, and every error found
@@ -263,6 +267,13 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     for key in ("n_envs", "total_timesteps", "checkpoint_freq"):
         if config[key] < 1:
             raise ConfigError(f"{key} must be >= 1, got {config[key]}")
+    if config["n_envs"] > MAX_ENVS:
+        raise ConfigError(
+            f"n_envs must be at most {MAX_ENVS} (each env is a MuJoCo model in memory), got "
+            f"{config['n_envs']}"
+        )
+    if not 0 <= config["seed"] <= MAX_SEED:
+        raise ConfigError(f"seed must lie in 0 .. 2**32 - 1 (NumPy's seeds), got {config['seed']}")
     if config["torch_threads"] < 0:
         raise ConfigError(
             f"torch_threads must be >= 0 (0: torch's default), got {config['torch_threads']}"
@@ -272,12 +283,16 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         raise ConfigError(f"eval needs freq and episodes, got {config['eval']!r}")
     for sub in ("freq", "episodes"):
         config["eval"][sub] = _number(f"eval.{sub}", config["eval"][sub], int)
+        if config["eval"][sub] < 1:
+            raise ConfigError(f"eval.{sub} must be >= 1, got {config['eval'][sub]}")
+    _check_env_kwargs(config["env_kwargs"])
     _check_log_std_schedule(config)
     _check_env(config["env_id"], config["env_kwargs"])
     # Last: these sections are checked against the trainers' own signatures, which imports
     # Stable-Baselines3 (and torch) or Ray, seconds on a busy machine; every other mistake
     # answers before that.
     _check_ppo(config["ppo"])
+    _check_ppo_ranges(config)
     _check_rllib(config)
     return config
 
@@ -317,6 +332,68 @@ def _check_ppo(ppo: dict[str, Any]) -> None:
             f"ppo.policy_kwargs.activation_fn must be one of {', '.join(ACTIVATIONS)}, "
             f"got {activation!r}"
         )
+
+
+# Ranges of PPO's numbers (SB3 checks few of them, and a wrong one trains into NaN): key ->
+# (lowest, lowest allowed, highest, highest allowed).
+PPO_RANGES: dict[str, tuple[float, bool, float, bool]] = {
+    "learning_rate": (0.0, False, math.inf, False),
+    "gamma": (0.0, False, 1.0, True),
+    "gae_lambda": (0.0, True, 1.0, True),
+    "n_steps": (1, True, math.inf, False),
+    "batch_size": (1, True, math.inf, False),
+    "n_epochs": (1, True, math.inf, False),
+    "clip_range": (0.0, False, math.inf, False),
+    "clip_range_vf": (0.0, False, math.inf, False),
+    "ent_coef": (0.0, True, math.inf, False),
+    "vf_coef": (0.0, True, math.inf, False),
+    "max_grad_norm": (0.0, False, math.inf, False),
+    "target_kl": (0.0, False, math.inf, False),
+}
+
+
+def _range_text(low: float, low_in: bool, high: float, high_in: bool) -> str:
+    if high == math.inf:
+        return f"{'>=' if low_in else '>'} {low:g} and finite"
+    return f"in {'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
+
+
+def _check_ppo_ranges(config: dict[str, Any]) -> None:
+    """Each PPO number within its range (:data:`PPO_RANGES`), and SB3's own requirements on
+    the rollout and minibatch sizes, before anything is built."""
+    ppo = config["ppo"]
+    for key, (low, low_in, high, high_in) in PPO_RANGES.items():
+        value = ppo.get(key)
+        if value is None:
+            continue  # unset, or None where SB3 takes it as off (clip_range_vf, target_kl)
+        number = _number(f"ppo.{key}", value, type(value) if isinstance(value, int) else float)
+        above = number >= low if low_in else number > low
+        below = number <= high if high_in else number < high
+        if not (above and below and math.isfinite(number)):
+            raise ConfigError(
+                f"ppo.{key} must be {_range_text(low, low_in, high, high_in)}, got {value!r}"
+            )
+    if ppo.get("normalize_advantage", True):
+        if ppo.get("batch_size", 2) < 2:
+            raise ConfigError(
+                f"ppo.batch_size must be >= 2 with advantage normalisation (SB3), got "
+                f"{ppo['batch_size']}"
+            )
+        if ppo.get("n_steps", 2048) * config["n_envs"] < 2:
+            raise ConfigError(
+                f"ppo.n_steps x n_envs must be > 1 with advantage normalisation (SB3), got "
+                f"{ppo.get('n_steps', 2048)} x {config['n_envs']}"
+            )
+
+
+def _check_env_kwargs(env_kwargs: dict[str, Any]) -> None:
+    if "frame_skip" in env_kwargs:
+        env_kwargs["frame_skip"] = _number("env_kwargs.frame_skip", env_kwargs["frame_skip"], int)
+        if env_kwargs["frame_skip"] < 1:
+            raise ConfigError(
+                f"env_kwargs.frame_skip must be >= 1 (physics steps per env step), got "
+                f"{env_kwargs['frame_skip']}"
+            )
 
 
 def _check_log_std_schedule(config: dict[str, Any]) -> None:
@@ -364,13 +441,19 @@ def _check_env(env_id: str, env_kwargs: dict[str, Any]) -> None:
     than in a vectorised worker with a traceback."""
     import cpg_env  # noqa: F401  registers the ids
 
-    registry_id = env_id.split(":", 1)[-1]
-    if registry_id not in gym.registry:
+    module, _, registry_id = env_id.rpartition(":")
+    if module not in ("", "cpg_env"):
+        # Gymnasium imports the module before the colon: any module, any code.
+        raise ConfigError(
+            f"env_id may only carry the module prefix 'cpg_env:', got {env_id!r} (Gymnasium "
+            "would import that module)"
+        )
+    if registry_id not in gym.registry or not registry_id.startswith("cpg_env/"):
         known = ", ".join(sorted(i for i in gym.registry if i.startswith("cpg_env/")))
         raise ConfigError(f"unknown env_id {env_id!r}; registered cpg_env ids: {known}")
     try:
         env = gym.make(registry_id, **env_kwargs)
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, AssertionError, ZeroDivisionError) as err:
         # gymnasium.make appends the creator and all its kwargs to a TypeError; the env's own
         # message already names the keyword and the valid ones.
         message = str(err).split(" was raised from the environment creator", 1)[0]

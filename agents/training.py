@@ -1,34 +1,44 @@
-"""PPO training of one config into one run directory, fresh or resumed.
+"""PPO training of one config into one run directory, fresh or resumed, that survives kills.
 
-The run directory gets ``config.yaml`` (the resolved config and package versions),
-``model.zip`` with ``vecnormalize.pkl``, ``best_model.zip`` with ``best_vecnormalize.pkl``,
-``checkpoints/``, ``eval/evaluations.npz``, ``monitor/`` CSVs and ``tb/`` TensorBoard logs.
+The run directory (agents.rundir) gets ``config.yaml`` (the resolved config and package
+versions), the snapshots ``model/`` and ``best_model/``, ``checkpoints/step_<N>/``,
+``eval/evaluations.npz``, ``monitor/`` CSVs and ``tb/PPO_<k>/`` TensorBoard logs (one folder
+per session). Every snapshot holds the state at the start of a rollout (after an update): the
+weights, the optimizer, the VecNormalize statistics and the step counter of one moment.
 """
 
 from __future__ import annotations
 
 import platform
+import signal
+import sys
 import time
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 import yaml
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
+from agents import checkpoint, rundir
 from agents.build import make_eval_env, make_model, make_training_env
 from agents.config import ConfigError, load_run_config
-from agents.interrupt import StopRequest
+from agents.interrupt import StopRequest, deferred_signals
 from agents.progress import DEFAULT_EVERY_S, ProgressLines, progress_mode
+from agents.rundir import Snapshot, SnapshotError
 from agents.threads import set_torch_threads
 
 __all__ = ["resume_run", "start_run", "train", "versions"]
 
 PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy", "ray")
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def versions() -> dict[str, str]:
@@ -40,20 +50,6 @@ def versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             found[name] = "not installed"
     return found
-
-
-class SaveNormalizer(BaseCallback):
-    """Called on a new best model: save the statistics that belong to it."""
-
-    def __init__(self, path: Path) -> None:
-        super().__init__()
-        self.path = path
-
-    def _on_step(self) -> bool:
-        normalizer = self.model.get_vec_normalize_env()
-        if normalizer is not None:
-            normalizer.save(str(self.path))
-        return True
 
 
 def scheduled_log_std(schedule: dict[str, Any], timesteps: int) -> float:
@@ -113,27 +109,251 @@ class PrintProgress(BaseCallback):
         return True
 
 
-class StopOnInterrupt(BaseCallback):
-    """Ends ``learn`` at the next env step once Ctrl-C was pressed (see agents.interrupt)."""
+class Boundary(NamedTuple):
+    """The state at the start of a rollout: what a snapshot saves."""
 
-    def __init__(self, stop: StopRequest) -> None:
+    steps: int
+    files: dict[str, bytes]
+    wall_time: float
+
+
+def boundary_of(model: BaseAlgorithm) -> Boundary:
+    """``model``'s state now, as the files of a snapshot."""
+    normalizer = model.get_vec_normalize_env()
+    stats = None if normalizer is None else checkpoint.normalizer_arrays(normalizer)
+    steps = int(model.num_timesteps)
+    return Boundary(steps, checkpoint.snapshot_files(model, stats, steps, None), time.time())
+
+
+def finite_parameters(model: BaseAlgorithm) -> bool:
+    """Whether every policy parameter is finite (an update that diverged makes them NaN)."""
+    return all(bool(torch.isfinite(p).all()) for p in model.policy.parameters())
+
+
+class RunKeeper(BaseCallback):
+    """Keeps the run saveable: after each update it checks the parameters, remembers the new
+    state (:class:`Boundary`) and writes a checkpoint when one is due; it ends ``learn`` at
+    the next step once a stop was requested (Ctrl-C, SIGTERM) or the parameters diverged.
+
+    A checkpoint is due at the first rollout start at or past each multiple of
+    ``checkpoint_freq`` env steps (absolute steps, so a resumed run stays on the grid), and
+    after every rollout with an evaluation, so that a kill loses at most one evaluation
+    interval; those in-between ones are removed when the next checkpoint is complete.
+    """
+
+    def __init__(self, config: dict[str, Any], run_dir: Path, boundary: Boundary) -> None:
         super().__init__()
-        self.stop = stop
+        self.freq, self.run_dir = config["checkpoint_freq"], run_dir
+        self.boundary = boundary
+        self.stop: StopRequest | None = None
+        self.diverged_at: int | None = None
+        self.evaluated = False  # an evaluation since the last checkpoint
+        self.updating = False  # between a rollout's end and the next rollout's start
+
+    @property
+    def halted(self) -> bool:
+        return self.diverged_at is not None or (self.stop is not None and self.stop.requested)
+
+    def _on_rollout_start(self) -> None:
+        self._after_update()
+        self.updating = False
+
+    def _on_rollout_end(self) -> None:
+        self.updating = True
+
+    def _on_training_end(self) -> None:
+        if self.updating:  # learn ended after an update, not inside a rollout
+            self._after_update()
+
+    def _after_update(self) -> None:
+        if self.diverged_at is not None:
+            return
+        if not finite_parameters(self.model):
+            self.diverged_at = int(self.model.num_timesteps)
+            return
+        previous, self.boundary = self.boundary, boundary_of(self.model)
+        steps = self.boundary.steps
+        if steps > previous.steps and (
+            self.evaluated or steps // self.freq > previous.steps // self.freq
+        ):
+            self.checkpoint(kept=steps // self.freq > previous.steps // self.freq)
+
+    def checkpoint(self, kept: bool) -> None:
+        """Write the remembered state as ``checkpoints/step_<N>``; ``kept``: one of the
+        ``checkpoint_freq`` grid, else removed once a newer checkpoint is complete."""
+        self.save(rundir.checkpoint_dir(self.run_dir, self.boundary.steps), kept=kept)
+        self.evaluated = False
+        for old in rundir.snapshots(self.run_dir)[1:]:
+            if (
+                old.parent.name == rundir.CHECKPOINTS
+                and old.name < f"step_{self.boundary.steps:09d}"
+            ):
+                if _manifest_entry(old, "kept", True) is False:
+                    import shutil
+
+                    shutil.rmtree(old, ignore_errors=True)
+
+    def save(self, dest: Path, **info: Any) -> None:
+        """Write the remembered state as the snapshot ``dest``, signals held off meanwhile."""
+        b = self.boundary
+        with deferred_signals():
+            rundir.write_snapshot(dest, b.files, b.steps, {"wall_time": b.wall_time, **info})
 
     def _on_step(self) -> bool:
-        return not self.stop.requested
+        return not self.halted
 
 
-def _resume_evaluations(callback: EvalCallback, path: Path) -> None:
-    """Continue the evaluation log and the best score of an earlier session of the run."""
+def _manifest_entry(path: Path, key: str, default: Any) -> Any:
+    import json
+
+    try:
+        return json.loads((path / rundir.MANIFEST).read_text()).get(key, default)
+    except (OSError, ValueError):
+        return default
+
+
+class GridEval(EvalCallback):
+    """SB3's EvalCallback at every multiple of ``eval.freq`` env steps (absolute steps, so a
+    resumed run stays on the grid), writing ``eval/evaluations.npz`` atomically and the best
+    model as the snapshot ``best_model/`` (its score in the manifest)."""
+
+    def __init__(self, config: dict[str, Any], run_dir: Path, keeper: RunKeeper) -> None:
+        super().__init__(
+            make_eval_env(config, seed=config["seed"] + 10_000),
+            n_eval_episodes=config["eval"]["episodes"],
+            eval_freq=1,  # gated by _on_step
+            log_path=str(run_dir / "eval"),
+            deterministic=True,
+            verbose=0,
+        )
+        self.freq, self.keeper, self.run_dir = config["eval"]["freq"], keeper, run_dir
+        self.final = run_dir / "eval" / EVALUATIONS
+        # np.savez writes here, then the file is renamed over the log: never half a log.
+        self.log_path = str(self.final.with_name(f".evaluations{rundir.TMP}{id(self)}.npz"))
+
+    def resume(self, log: tuple[list[Any], list[Any], list[Any]], best: float | None) -> None:
+        """Continue the evaluation log (cut back to the snapshot) and its best score."""
+        self.evaluations_timesteps, self.evaluations_results, self.evaluations_length = log
+        scores = [float(np.mean(r)) for r in self.evaluations_results]
+        scores += [] if best is None else [best]
+        if scores:
+            self.best_mean_reward = max(scores)
+
+    def _on_step(self) -> bool:
+        n_envs = self.training_env.num_envs
+        if (
+            self.keeper.halted
+            or self.num_timesteps // self.freq <= (self.num_timesteps - n_envs) // self.freq
+        ):
+            return True
+        best = self.best_mean_reward
+        result = super()._on_step()
+        written = Path(str(self.log_path))
+        if written.is_file():
+            with deferred_signals():
+                rundir.atomic_write(self.final, written.read_bytes())
+                written.unlink()
+        if self.best_mean_reward > best:
+            with deferred_signals():
+                checkpoint.save(
+                    self.model, self.run_dir / rundir.BEST,
+                    info={"mean_reward": float(self.best_mean_reward)},
+                )  # fmt: skip
+        self.keeper.evaluated = True
+        return result
+
+
+EVALUATIONS = "evaluations.npz"
+
+
+def read_evaluations(path: Path, upto: int | None) -> tuple[list[Any], list[Any], list[Any]]:
+    """The evaluation log at ``path`` (empty if absent), cut to the evaluations at or before
+    ``upto`` env steps; a damaged file is a :class:`SnapshotError` naming it."""
     if not path.is_file():
-        return
-    with np.load(path) as old:
-        callback.evaluations_timesteps = list(old["timesteps"])
-        callback.evaluations_results = [list(r) for r in old["results"]]
-        callback.evaluations_length = [list(r) for r in old["ep_lengths"]]
-    if callback.evaluations_results:
-        callback.best_mean_reward = max(float(np.mean(r)) for r in callback.evaluations_results)
+        return [], [], []
+    try:
+        with np.load(path, allow_pickle=False) as old:
+            steps, results, lengths = old["timesteps"], old["results"], old["ep_lengths"]
+            keep = slice(None) if upto is None else steps <= upto
+            return (
+                [int(t) for t in steps[keep]],
+                [list(r) for r in results[keep]],
+                [list(r) for r in lengths[keep]],
+            )
+    except Exception as err:  # zipfile, ValueError, KeyError, EOFError ...: all damage
+        raise SnapshotError(
+            f"{path} is damaged ({type(err).__name__}); move it aside to resume without it"
+        ) from None
+
+
+def cut_logs(run_dir: Path, steps: int, wall_time: float | None) -> tuple[list[Any], ...]:
+    """Cut a run's logs back to a snapshot of ``steps`` env steps taken at ``wall_time``: the
+    evaluation log to the evaluations at or before ``steps``, each monitor CSV to the
+    episodes that ended by ``wall_time`` (its rows carry no step count). Returns the log."""
+    path = run_dir / "eval" / EVALUATIONS
+    log = read_evaluations(path, steps)
+    if path.is_file():
+        np.savez(tmp := path.with_name(f".evaluations{rundir.TMP}cut.npz"), timesteps=log[0],
+                 results=np.array(log[1]), ep_lengths=np.array(log[2]))  # fmt: skip
+        rundir.atomic_write(path, tmp.read_bytes())
+        tmp.unlink()
+    if wall_time is not None:
+        for csv in sorted((run_dir / "monitor").glob("*.monitor.csv")):
+            rundir.atomic_write(csv, _cut_monitor(csv.read_text(), wall_time))
+    return log
+
+
+def _cut_monitor(text: str, wall_time: float) -> str:
+    """A monitor CSV without the rows of episodes that ended after ``wall_time`` (and a
+    last row cut short by a kill)."""
+    import json
+
+    lines = text.splitlines(keepends=True)
+    try:
+        t_start = float(json.loads(lines[0][1:])["t_start"])
+    except (IndexError, ValueError, KeyError):
+        return text
+    kept = lines[:2]
+    for line in lines[2:]:
+        fields = line.rstrip("\n").split(",")
+        try:
+            if not line.endswith("\n") or t_start + float(fields[2]) > wall_time:
+                break
+        except (IndexError, ValueError):
+            break
+        kept.append(line)
+    return "".join(kept)
+
+
+def _continue_monitor_clocks(venv: VecEnv, monitor_dir: Path) -> None:
+    """Appended monitor rows count time from the file's ``t_start``, as the earlier rows do
+    (SB3 would count from the new session's start under the old header)."""
+    import json
+
+    inner: Any = getattr(venv, "venv", venv)
+    for csv in monitor_dir.glob("*.monitor.csv"):
+        try:
+            t_start = float(json.loads(csv.read_text().split("\n", 1)[0][1:])["t_start"])
+        except (ValueError, KeyError, IndexError, OSError):
+            continue
+        if isinstance(inner, VecMonitor):
+            inner.t_start = t_start
+        elif csv.name.split(".")[0].isdigit() and int(csv.name.split(".")[0]) < inner.num_envs:
+            inner.set_attr("t_start", t_start, indices=[int(csv.name.split(".")[0])])
+
+
+def _tensorboard(model: PPO, run_dir: Path) -> Path:
+    """A new ``tb/PPO_<k>`` for this session (TensorBoard cannot cut a log back; a resumed
+    session's curve starts at the step it resumed from, in its own folder)."""
+    tb = run_dir / "tb"
+    taken = [int(p.name.split("_")[-1]) for p in tb.glob("PPO_*") if p.name[4:].isdigit()]
+    folder = tb / f"PPO_{max(taken, default=0) + 1}"
+    model.set_logger(configure(str(folder), ["tensorboard"]))
+    return folder
+
+
+def _notice(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
 def start_run(
@@ -146,20 +366,27 @@ def start_run(
     """Train a fresh PPO agent on ``config`` into the new (or empty) ``run_dir``.
 
     Writes ``config`` with the package versions to ``run_dir/config.yaml`` first. Returns the
-    summary of :func:`resume_run`. Ctrl-C saves the model and its statistics before returning,
-    with ``summary["interrupted"]`` set. ``progress_bar``: a progress bar on a terminal, a line
-    every ``progress_every_s`` seconds elsewhere (agents.progress).
+    summary of :func:`resume_run`. Ctrl-C or SIGTERM saves the model and its statistics
+    before returning, with ``summary["interrupted"]`` set (and ``summary["signal"]``).
+    ``progress_bar``: a progress bar on a terminal, a line every ``progress_every_s`` seconds
+    elsewhere (agents.progress). The run directory is locked meanwhile (agents.rundir).
     """
     run_dir = Path(run_dir)
-    if run_dir.exists() and any(run_dir.iterdir()):
-        raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
+    _check_empty(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    _write_config(config, run_dir)
-    set_torch_threads(config["torch_threads"])
-    set_random_seed(config["seed"])
-    venv = make_training_env(config, monitor_dir=run_dir / "monitor")
-    model = make_model(config, venv, tensorboard_log=run_dir / "tb")
-    return _learn(model, config, run_dir, resume=False, progress=(progress_bar, progress_every_s))
+    with rundir.locked(run_dir):
+        _check_empty(run_dir)
+        _write_config(config, run_dir)
+        set_torch_threads(config["torch_threads"])
+        set_random_seed(config["seed"])
+        venv = make_training_env(config, monitor_dir=run_dir / "monitor")
+        model = make_model(config, venv)
+        return _learn(model, config, run_dir, ([], [], []), None, (progress_bar, progress_every_s))
+
+
+def _check_empty(run_dir: Path) -> None:
+    if run_dir.exists() and any(p.name != rundir.LOCK for p in run_dir.iterdir()):
+        raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
 
 
 def resume_run(
@@ -169,12 +396,17 @@ def resume_run(
     torch_threads: int | None = None,
     progress_bar: bool = True,
     progress_every_s: float = DEFAULT_EVERY_S,
+    trust_pickle: bool = False,
 ) -> dict[str, Any]:
     """Continue the run in ``run_dir`` up to ``total_timesteps`` (default: its config's).
 
-    Loads ``model.zip`` and ``vecnormalize.pkl`` and continues the same timestep counter, the
-    monitor CSVs and the evaluation log (and its best score). A new ``total_timesteps`` or
-    ``torch_threads`` is recorded in ``config.yaml``.
+    Continues from the newest complete snapshot (``model/``, or the latest checkpoint if
+    that is newer, or ``model/`` is missing or damaged; one line on stderr says which), with
+    the same timestep counter and statistics; the evaluation log and the monitor CSVs are
+    cut back to that snapshot and continued. A run killed before its first save starts
+    again from step 0. A new ``total_timesteps`` or ``torch_threads`` is recorded in
+    ``config.yaml``. ``trust_pickle``: load the ``model.zip`` and ``vecnormalize.pkl`` of an
+    older cpg-env (pickles, which can run any code).
     """
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
@@ -182,21 +414,69 @@ def resume_run(
         config["total_timesteps"] = int(total_timesteps)
     if torch_threads is not None:
         config["torch_threads"] = int(torch_threads)
-    for name in ("model.zip",) + (("vecnormalize.pkl",) if config["normalize"] else ()):
-        if not (run_dir / name).is_file():
-            raise ConfigError(f"cannot resume {run_dir}: no {name}")
-    _write_config(config, run_dir)
-    set_torch_threads(config["torch_threads"])
-    set_random_seed(config["seed"])
+    progress = (progress_bar, progress_every_s)
+    with rundir.locked(run_dir):
+        snapshot = _resume_source(run_dir, trust_pickle)
+        _write_config(config, run_dir)
+        set_torch_threads(config["torch_threads"])
+        set_random_seed(config["seed"])
+        monitor = run_dir / "monitor"
+        if isinstance(snapshot, str):
+            return _resume_pickled(run_dir, config, progress)
+        if snapshot is None:
+            (run_dir / "eval" / EVALUATIONS).unlink(missing_ok=True)
+            venv = make_training_env(config, monitor_dir=monitor)
+            return _learn(make_model(config, venv), config, run_dir, ([], [], []), None, progress)
+        wall_time = snapshot.manifest.get("wall_time")
+        log = cut_logs(run_dir, snapshot.steps, wall_time)
+        venv = make_training_env(config, monitor_dir=monitor, append=True)
+        _continue_monitor_clocks(venv, monitor)
+        model = make_model(config, venv)
+        checkpoint.restore(model, snapshot.path)
+        best = _best_score(run_dir)
+        return _learn(model, config, run_dir, log, best, progress)
+
+
+def _resume_source(run_dir: Path, trust_pickle: bool) -> Snapshot | str | None:
+    """The snapshot to continue from (said on stderr), ``"pickle"`` for a trusted older
+    run, or ``None`` where nothing was saved yet."""
+    try:
+        snapshot, skipped = rundir.find_snapshot(run_dir)
+    except SnapshotError:
+        if trust_pickle and all((run_dir / n).is_file() for n in rundir.LEGACY[:1]):
+            _notice(f"resuming from {run_dir / 'model.zip'} (pickle, trusted)")
+            return "pickle"
+        places = [p for p in rundir.snapshots(run_dir) if p.exists()]
+        if places or any((run_dir / n).is_file() for n in rundir.LEGACY):
+            raise
+        _notice(f"{run_dir}: no model was saved yet (killed early?); training from step 0")
+        return None
+    where = snapshot.path.relative_to(run_dir)
+    also = f"; skipped {skipped[0]}" if skipped else ""
+    _notice(f"resuming from {where}/ at {snapshot.steps} steps{also}")
+    return snapshot
+
+
+def _best_score(run_dir: Path) -> float | None:
+    try:
+        best = rundir.read_snapshot(run_dir / rundir.BEST)[0]
+    except SnapshotError:
+        return None
+    score = best.manifest.get("mean_reward")
+    return None if score is None else float(score)
+
+
+def _resume_pickled(
+    run_dir: Path, config: dict[str, Any], progress: tuple[bool, float]
+) -> dict[str, Any]:
+    """Continue a run of an older cpg-env from its pickles (trusted); saved as snapshots."""
     stats = run_dir / "vecnormalize.pkl" if config["normalize"] else None
+    if stats is not None and not stats.is_file():
+        raise ConfigError(f"cannot resume {run_dir}: no vecnormalize.pkl")
     venv = make_training_env(config, monitor_dir=run_dir / "monitor", stats=stats, append=True)
-    model = PPO.load(
-        run_dir / "model.zip",
-        env=venv,
-        device=config["device"],
-        tensorboard_log=str(run_dir / "tb"),
-    )
-    return _learn(model, config, run_dir, resume=True, progress=(progress_bar, progress_every_s))
+    model = PPO.load(run_dir / "model.zip", env=venv, device=config["device"])
+    log = cut_logs(run_dir, model.num_timesteps, None)
+    return _learn(model, config, run_dir, log, None, progress)
 
 
 def train(
@@ -222,78 +502,65 @@ def train(
 
 def _write_config(config: dict[str, Any], run_dir: Path) -> None:
     record = {**config, "versions": versions()}
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
-
-
-def _callbacks(config: dict[str, Any], run_dir: Path, resume: bool) -> list[BaseCallback]:
-    n_envs = config["n_envs"]
-    evaluation = EvalCallback(
-        make_eval_env(config, seed=config["seed"] + 10_000),
-        n_eval_episodes=config["eval"]["episodes"],
-        eval_freq=max(config["eval"]["freq"] // n_envs, 1),
-        log_path=str(run_dir / "eval"),
-        best_model_save_path=str(run_dir),
-        callback_on_new_best=SaveNormalizer(run_dir / "best_vecnormalize.pkl"),
-        deterministic=True,
-        verbose=0,
-    )
-    if resume:
-        _resume_evaluations(evaluation, run_dir / "eval" / "evaluations.npz")
-    checkpoints = CheckpointCallback(
-        save_freq=max(config["checkpoint_freq"] // n_envs, 1),
-        save_path=str(run_dir / "checkpoints"),
-        name_prefix="model",
-        save_vecnormalize=config["normalize"],
-    )
-    callbacks: list[BaseCallback] = [evaluation, checkpoints]
-    if config["log_std_schedule"]:
-        callbacks.append(LogStdSchedule(config["log_std_schedule"]))
-    return callbacks
+    rundir.atomic_write(run_dir / "config.yaml", yaml.safe_dump(record, sort_keys=False))
 
 
 def _learn(
     model: PPO,
     config: dict[str, Any],
     run_dir: Path,
-    *,
-    resume: bool,
+    log: tuple[list[Any], ...],
+    best: float | None,
     progress: tuple[bool, float],
 ) -> dict[str, Any]:
     """Learn up to the config's ``total_timesteps``, save, and sum up (the shared step)."""
-    callbacks = _callbacks(config, run_dir, resume)
-    evaluation = callbacks[0]
-    assert isinstance(evaluation, EvalCallback)
+    keeper = RunKeeper(config, run_dir, boundary_of(model))
+    evaluation = GridEval(config, run_dir, keeper)
+    evaluation.resume((log[0], log[1], log[2]), best)
+    callbacks: list[BaseCallback] = [keeper, evaluation]
+    if config["log_std_schedule"]:
+        callbacks.append(LogStdSchedule(config["log_std_schedule"]))
     mode = progress_mode(progress[0])
     if mode == "lines":
         callbacks.append(PrintProgress(config["total_timesteps"], evaluation, progress[1]))
+    _tensorboard(model, run_dir)
     venv = model.get_env()
     start_steps = model.num_timesteps
     remaining = config["total_timesteps"] - start_steps
-    start, interrupted = time.perf_counter(), False
+    start = time.perf_counter()
     try:
-        if remaining > 0:
-            with StopRequest() as stop:
-                model.learn(
-                    remaining,
-                    callback=[*callbacks, StopOnInterrupt(stop)],
-                    progress_bar=mode == "bar",
-                    reset_num_timesteps=not resume,
-                    tb_log_name="PPO",
-                )
-            interrupted = stop.requested
-    except KeyboardInterrupt:
-        interrupted = True
+        with StopRequest(SIGNALS) as stop:
+            keeper.stop = stop
+            try:
+                if remaining > 0:
+                    model.learn(
+                        remaining,
+                        callback=callbacks,
+                        progress_bar=mode == "bar",
+                        reset_num_timesteps=False,
+                    )
+            except KeyboardInterrupt:  # a second Ctrl-C: stopped at once, saved all the same
+                stop.requested, stop.signum = True, stop.signum or signal.SIGINT
+            try:
+                keeper.save(run_dir / rundir.MODEL)
+            except KeyboardInterrupt:  # one that came during the save, once it was complete
+                stop.requested, stop.signum = True, stop.signum or signal.SIGINT
     finally:
-        model.save(run_dir / "model.zip")
-        normalizer = model.get_vec_normalize_env()
-        if normalizer is not None:
-            normalizer.save(str(run_dir / "vecnormalize.pkl"))
+        model.logger.close()
         if venv is not None:
             venv.close()
+        evaluation.eval_env.close()
+    if keeper.diverged_at is not None:
+        raise ConfigError(
+            f"training diverged: a policy parameter turned NaN or infinite in the update before "
+            f"step {keeper.diverged_at}; model/ keeps the last good one, at step "
+            f"{keeper.boundary.steps} (try a smaller ppo.learning_rate or ppo.max_grad_norm)"
+        )
     results = evaluation.evaluations_results
+    signum = stop.signum if stop.requested else None
     return {
         "run_dir": str(run_dir),
-        "timesteps": int(model.num_timesteps),
+        "timesteps": int(keeper.boundary.steps),
         "requested_timesteps": int(config["total_timesteps"]),
         "start_timesteps": int(start_steps),
         # PPO collects whole rollouts, so it stops at the first multiple of this at or past
@@ -301,5 +568,6 @@ def _learn(
         "rollout_steps": int(model.n_steps * model.n_envs),
         "wall_time_s": time.perf_counter() - start,
         "last_eval": None if not results else float(np.mean(results[-1])),
-        "interrupted": interrupted,
+        "interrupted": stop.requested,
+        "signal": None if signum is None else signal.Signals(signum).name,
     }

@@ -241,9 +241,10 @@ def _fresh_run_dir(run_dir: Path, sha: str) -> None:
     if not run_dir.is_dir() or not any(run_dir.iterdir()):
         return
     from agents.config import load_run_config
+    from agents.rundir import has_model
 
     config_file = run_dir / "config.yaml"
-    interrupted = not (run_dir / "model.zip").is_file()
+    interrupted = not has_model(run_dir)
     if interrupted or not config_file.is_file() or config_sha(load_run_config(run_dir)) != sha:
         run_dir.rename(run_dir.with_name(f"{run_dir.name}__stale_{int(time.time())}"))
 
@@ -253,6 +254,7 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
     """Train one (robot, variant, seed) through all checkpoints, evaluating at each."""
     from agents.build import load_agent
     from agents.evaluate import evaluate
+    from agents.rundir import has_model
     from agents.training import train
 
     arm, overrides = variant_spec(robot, variant)
@@ -267,7 +269,7 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
     for checkpoint in checkpoints:
         if checkpoint in done:
             continue
-        if (run_dir / "model.zip").is_file():
+        if has_model(run_dir):
             summary = train(None, run_dir, resume=True, total_timesteps=checkpoint,
                             progress_bar=False)  # fmt: skip
         else:
@@ -297,9 +299,10 @@ def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None)
     from agents.build import load_agent
     from agents.config import load_run_config
     from agents.evaluate import evaluate
+    from agents.rundir import has_model
 
     path = out / "final" / f"{run_dir.name}.json"
-    if not (run_dir / "model.zip").is_file():
+    if not has_model(run_dir):
         return
     sha = sha or config_sha(load_run_config(run_dir))
     agent = load_agent(run_dir)

@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 from agents import metrics  # noqa: E402
 from agents.build import load_agent  # noqa: E402
 from agents.evaluate import SM_SPLIT_HZ, force_limits, run_episode  # noqa: E402
+from agents.rundir import has_model  # noqa: E402
 from benchmarks.learning import EVAL_SEED, ROBOT_KEYS  # noqa: E402
 
 TRACE_S = 2.0  # seconds of force shown in the bottom row
@@ -65,7 +66,7 @@ def main() -> None:
         f"{robot}_{arm}__s{args.seed}"
         for robot in ROBOT_KEYS
         for arm in COLORS
-        if not (args.runs / f"{robot}_{arm}__s{args.seed}" / "model.zip").is_file()
+        if not has_model(args.runs / f"{robot}_{arm}__s{args.seed}")
     ]
     if missing:
         sys.exit(f"spectrum.py: no trained model in {args.runs} for {', '.join(missing)}")

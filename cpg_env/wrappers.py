@@ -271,8 +271,44 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         if not (isinstance(init_phase, str) and init_phase == "random"):
             self._init_phase = _values("init_phase", init_phase, n)
         self._take_over_robot(robot, kp, kd)
+        self._check_physical_ranges(model)
 
     # ------------------------------------------------------------------ set-up
+    def _check_physical_ranges(self, model: mujoco.MjModel) -> None:
+        """Every value the CPG inputs can take (fixed, or anywhere in a learned range) within
+        physical bounds: a frequency in (0, Nyquist of the physics rate) Hz; an amplitude no
+        wider than the joint's range (position mode, rad) or 2 (torque mode, half ctrlranges);
+        an offset within the joint's range, with 10 % of its width to spare (the Ant's ankle
+        preset sits just past a limit), or within [-1, 1] in torque mode."""
+        spread = np.abs(self._U).sum(axis=0)
+        low, high = self._u0 - spread, self._u0 + spread
+        slices = self.cpg.input_slices
+        nyquist = 0.5 / float(model.opt.timestep)
+        f_low = low[slices["omega"]] / (2 * np.pi)
+        f_high = high[slices["omega"]] / (2 * np.pi)
+        if np.any(f_low <= 0) or np.any(f_high >= nyquist):
+            raise ValueError(
+                f"frequency must lie in (0, {nyquist:g}) Hz (below the Nyquist limit of the "
+                f"physics rate), got {f_low.min():g} .. {f_high.max():g} Hz"
+            )
+        n = self.n_channels
+        if self.mode == "torque":
+            lo, hi, margin, what = -np.ones(n), np.ones(n), np.zeros(n), "[-1, 1] (torque mode)"
+        else:
+            joints = model.actuator_trnid[self.actuators, 0]
+            limited = model.jnt_limited[joints].astype(bool)
+            lo = np.where(limited, model.jnt_range[joints, 0], -np.inf)
+            hi = np.where(limited, model.jnt_range[joints, 1], np.inf)
+            margin, what = np.where(limited, 0.1 * (hi - lo), 0.0), "the joint's range (rad)"
+        r_high, o_low, o_high = high[slices["R"]], low[slices["offset"]], high[slices["offset"]]
+        bad = np.flatnonzero((r_high > hi - lo) | (o_low < lo - margin) | (o_high > hi + margin))
+        if bad.size:
+            c = int(bad[0])
+            raise ValueError(
+                f"channel {self.channels[c]}: amplitude up to {r_high[c]:g} and offset "
+                f"{o_low[c]:g} .. {o_high[c]:g} must stay within {what} [{lo[c]:g}, {hi[c]:g}]"
+            )
+
     @staticmethod
     def _check_robot(env: gym.Env, mode: str, amplitude: Any, frequency: Any) -> MujocoEnv:
         robot = env.unwrapped

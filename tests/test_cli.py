@@ -88,16 +88,18 @@ def test_there_is_a_config_per_robot_and_twin():
 def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
     run_dir = tmp_path / "run"
     done = train(config, run_dir)
-    assert "done: 256 steps" in done.stdout.splitlines()[-1]
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    steps = max(256, 64 * saved["n_envs"])  # whole rollouts of 64 steps x n_envs
+    assert f"done: {steps} steps" in done.stdout.splitlines()[-1]
     assert saved["total_timesteps"] == 256 and saved["ppo"]["n_steps"] == 64
     assert {"python", "gymnasium", "mujoco", "stable-baselines3", "torch"} <= set(saved["versions"])
-    for name in ("model.zip", "best_model.zip", "eval/evaluations.npz"):
+    for name in ("model/manifest.json", "best_model/manifest.json", "eval/evaluations.npz"):
         assert (run_dir / name).is_file(), name
-    if saved["normalize"]:
-        assert (run_dir / "vecnormalize.pkl").is_file()
-        assert (run_dir / "best_vecnormalize.pkl").is_file()
-    assert list((run_dir / "checkpoints").glob("model_*_steps.zip"))
+    for snapshot in ("model", "best_model", f"checkpoints/step_{steps:09d}"):
+        files = {"policy.pt", "optimizer.pt", "state.json", "manifest.json"}
+        files |= {"vecnormalize.npz"} if saved["normalize"] else set()
+        assert {p.name for p in (run_dir / snapshot).iterdir()} == files, snapshot
+    assert not list(run_dir.rglob("*.zip")) and not list(run_dir.rglob("*.pkl"))
     assert list((run_dir / "monitor").glob("*.monitor.csv"))
     assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
 
@@ -202,27 +204,29 @@ def test_removing_a_key_gives_the_config_without_it(tmp_path):
 
 @pytest.mark.slow
 def test_resume_continues_the_same_run(tmp_path):
-    import pickle
-
-    from stable_baselines3 import PPO
-
     run_dir = tmp_path / "run"
     train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress")
-    first = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
+    first = np.load(run_dir / "model" / "vecnormalize.npz")
     done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "512", "--no-progress",
                cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "done: 512 steps in" in done.stdout
-    assert PPO.load(run_dir / "model.zip").num_timesteps == 512
-    second = pickle.loads((run_dir / "vecnormalize.pkl").read_bytes())
+    assert json.loads((run_dir / "model" / "state.json").read_text())["num_timesteps"] == 512
+    assert "resuming from model/ at 256 steps" in done.stderr
+    second = np.load(run_dir / "model" / "vecnormalize.npz")
     # continued, not restarted: 256 more steps (and the 4 observations of the new reset)
-    assert second.obs_rms.count == pytest.approx(first.obs_rms.count + 256 + 4)
+    assert second["obs_count"] == pytest.approx(first["obs_count"] + 256 + 4)
     evaluations = np.load(run_dir / "eval" / "evaluations.npz")["timesteps"]
     assert list(evaluations) == [128, 256, 384, 512]
 
 
+def log_std(run_dir: Path) -> np.ndarray:
+    from agents.build import load_agent
+
+    return load_agent(run_dir).model.policy.log_std.detach().numpy()
+
+
 def test_log_std_schedule_sets_the_noise_and_a_resumed_run_continues_it(tmp_path):
-    from stable_baselines3 import PPO
 
     # 4 envs x 64 steps per rollout: rollouts start at 0 and 256 steps, then 512 on resume.
     # Linear from -0.5 to -2.5 over 512 steps, -1.5 at 256; a learned log std would have moved.
@@ -230,26 +234,22 @@ def test_log_std_schedule_sets_the_noise_and_a_resumed_run_continues_it(tmp_path
     schedule = "log_std_schedule={start: -0.5, end: -2.5, steps: 512}"
     train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress",
           "--total-timesteps", "512", "--set", schedule)  # fmt: skip
-    log_std = PPO.load(run_dir / "model.zip").policy.log_std.detach().numpy()
-    assert log_std.shape == (2,) and np.all(log_std == np.float32(-1.5))
+    assert log_std(run_dir).shape == (2,) and np.all(log_std(run_dir) == np.float32(-1.5))
     done = run("train.py", "--resume", str(run_dir), "--total-timesteps", "768", "--no-progress",
                cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    log_std = PPO.load(run_dir / "model.zip").policy.log_std.detach().numpy()
-    assert np.all(log_std == np.float32(-2.5))  # the schedule's end, held after its steps
+    assert np.all(log_std(run_dir) == np.float32(-2.5))  # the schedule's end, held after it
 
 
 def test_without_a_schedule_the_log_std_is_learned(tmp_path):
-    from stable_baselines3 import PPO
-
     run_dir = tmp_path / "run"
     train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress")
-    log_std = PPO.load(run_dir / "model.zip").policy.log_std.detach().numpy()
-    assert np.all(log_std != 0.0)  # SB3's initial value, moved by the updates
+    assert np.all(log_std(run_dir) != 0.0)  # SB3's initial value, moved by the updates
 
 
 @pytest.mark.slow
 def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
+    from agents import checkpoint
     from agents.build import load_agent, make_model, make_training_env
     from agents.config import apply_overrides, load_config
 
@@ -259,8 +259,7 @@ def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
     model = make_model(config, venv)
     model.learn(256)
     tmp_path.joinpath("config.yaml").write_text(yaml.safe_dump(config))
-    model.save(tmp_path / "model.zip")
-    venv.save(str(tmp_path / "vecnormalize.pkl"))
+    checkpoint.save(model, tmp_path / "model")
     agent = load_agent(tmp_path)
     obs = np.random.default_rng(0).normal(size=(20, 20)) * 3
     expected, _ = model.predict(venv.normalize_obs(obs), deterministic=True)
@@ -304,7 +303,8 @@ def test_ctrl_c_saves_model_and_statistics(tmp_path):
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr
     assert stdout.strip().splitlines()[-1].startswith("interrupted, saved:")
-    assert (run_dir / "model.zip").is_file() and (run_dir / "vecnormalize.pkl").is_file()
+    assert (run_dir / "model" / "manifest.json").is_file()
+    assert (run_dir / "model" / "vecnormalize.npz").is_file()
 
 
 def test_ctrl_c_asks_the_loop_to_stop_and_a_second_one_interrupts():
@@ -322,15 +322,13 @@ def test_ctrl_c_asks_the_loop_to_stop_and_a_second_one_interrupts():
 
 def check_stop_request() -> None:
     from agents.interrupt import StopRequest
-    from agents.training import StopOnInterrupt
 
     before = signal.getsignal(signal.SIGINT)
     with StopRequest() as stop:
-        callback = StopOnInterrupt(stop)
-        assert callback._on_step() and signal.getsignal(signal.SIGINT) is not before
+        assert not stop.requested and signal.getsignal(signal.SIGINT) is not before
         os.kill(os.getpid(), signal.SIGINT)  # handled: no KeyboardInterrupt here
         time.sleep(0.01)
-        assert stop.requested and not callback._on_step()
+        assert stop.requested and stop.signum == signal.SIGINT
         assert signal.getsignal(signal.SIGINT) is before  # the next Ctrl-C interrupts
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
@@ -427,6 +425,40 @@ BAD_TRAIN = [
         "torch_threads must be >= 0 (0: torch's default), got -1",
     ),
     (lambda p: [str(write(p, "eval: {freq: 100}\n")), "--set", "eval={}"], "eval needs freq"),
+    *[
+        (lambda p, kv=kv: [str(write(p, "")), "--set", kv], message)
+        for kv, message in [
+            ("ppo.learning_rate=-1", "ppo.learning_rate must be > 0 and finite, got -1"),
+            ("ppo.learning_rate=nan", "ppo.learning_rate must be > 0 and finite, got nan"),
+            ("ppo.n_steps=0", "ppo.n_steps must be >= 1 and finite, got 0"),
+            ("ppo.batch_size=-5", "ppo.batch_size must be >= 1 and finite, got -5"),
+            ("ppo.batch_size=1", "ppo.batch_size must be >= 2 with advantage normalisation"),
+            ("ppo.gamma=2", "ppo.gamma must be in (0, 1], got 2"),
+            ("ppo.gae_lambda=-0.1", "ppo.gae_lambda must be in [0, 1], got -0.1"),
+            ("ppo.clip_range=0", "ppo.clip_range must be > 0 and finite, got 0"),
+            ("ppo.max_grad_norm=inf", "ppo.max_grad_norm must be > 0 and finite, got inf"),
+            ("ppo.ent_coef=-1", "ppo.ent_coef must be >= 0 and finite, got -1"),
+            ("seed=-1", "seed must lie in 0 .. 2**32 - 1 (NumPy's seeds), got -1"),
+            ("seed=4294967296", "seed must lie in 0 .. 2**32 - 1"),
+            ("n_envs=1e9", "n_envs must be at most 4096"),
+            ("eval.episodes=0", "eval.episodes must be >= 1, got 0"),
+            ("env_kwargs.frame_skip=0", "env_kwargs.frame_skip must be >= 1"),
+            ("env_id=this:cpg_env/Swimmer-v0", "env_id may only carry the module prefix"),
+            ("env_id=Ant-v5", "unknown env_id 'Ant-v5'"),
+            ("env_kwargs.frequency=-5", "frequency must lie in (0, 50) Hz"),
+            ("env_kwargs.frequency=1e6", "frequency must lie in (0, 50) Hz"),
+            ("env_kwargs.amplitude=1e9", "amplitude up to 1e+09 and offset"),
+            ("env_kwargs.offset=1e9", "must stay within the joint's range (rad)"),
+        ]
+    ],
+    (
+        lambda p: [str(write(p, "")), "--set", "ppo.n_steps=1", "--n-envs", "1"],
+        "ppo.n_steps x n_envs must be > 1 with advantage normalisation (SB3), got 1 x 1",
+    ),
+    (
+        lambda p: [str(write(p, "env_kwargs: {mode: torque}\n")), "--set", "env_kwargs.offset=2"],
+        "must stay within [-1, 1] (torque mode)",
+    ),
     (lambda p: ["--resume", str(p)], "not a run directory (no config.yaml)"),
     (
         lambda p: ["--resume", run_dir_with(p, "env_id: [unclosed\n")],
