@@ -3,6 +3,7 @@
     python -m agents.evaluate RUN_DIR [--episodes N] [--seed S] [--stochastic] [--best]
         [--json PATH] [--video PATH.mp4] [--video-frames N] [--camera NAME] [--plot PATH.png]
     python -m agents.evaluate --open-loop ENV_ID [--params YAML] [--episodes N] [--json PATH]
+    (either) [--perturb NAME[=VALUE] ...]: pushes, payload, friction, ... of agents.perturb
 
 Deterministic actions by default; same seed, same numbers. Prints a table per episode (return,
 length, forward speed, and the smoothness and energy numbers of :mod:`agents.metrics` computed
@@ -24,7 +25,7 @@ import numpy as np
 import yaml
 
 import cpg_env  # noqa: F401  registers the ids that agents name
-from agents import metrics
+from agents import metrics, perturb
 from agents.config import ConfigError, load_run_config
 from agents.threads import DEFAULT_TORCH_THREADS, set_torch_threads
 
@@ -198,6 +199,7 @@ def evaluate(
     *,
     camera: str | None = None,
     video_frames: int | None = None,
+    perturbations: tuple[perturb.Perturbation, ...] = (),
 ) -> dict[str, Any]:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results.
 
@@ -206,7 +208,8 @@ def evaluate(
     ``plot``: a PNG of the first episode's CPG outputs (or motor commands) and joint angles.
     The ``mean_*`` entries are means over episodes (``mean_max_command_jump`` too: the mean
     of each episode's largest jump); ``mean_cost_of_transport`` is ``inf`` if any episode did
-    not move forward.
+    not move forward. ``perturbations`` (:mod:`agents.perturb`) change the env; the
+    results list them under ``"perturbations"``.
     """
     env_id, env_kwargs = agent.env_id.split(":", 1)[-1], dict(agent.env_kwargs)
     recorder = None
@@ -214,7 +217,7 @@ def evaluate(
         # Headless rendering; set here, where frames are rendered, and only if unset.
         os.environ.setdefault("MUJOCO_GL", "egl")
         env_kwargs.update(render_kwargs(env_id, env_kwargs, camera))
-    env = gym.make(env_id, **env_kwargs)
+    env = perturb.make_env(env_id, env_kwargs, perturbations)
     if video is not None:
         limit = video_frames or (env.spec.max_episode_steps if env.spec else None) or 1000
         recorder = Recorder(limit)
@@ -234,7 +237,9 @@ def evaluate(
     if plot is not None:
         plot_episode(results[0]["_trace"], env, plot)
     env.close()
-    return summarise(agent.env_id, deterministic, seed, results)
+    summary = summarise(agent.env_id, deterministic, seed, results)
+    episodes = summary.pop("episodes")  # stays last
+    return {**summary, "perturbations": [p.record() for p in perturbations], "episodes": episodes}
 
 
 def summarise(
@@ -368,9 +373,11 @@ TRACKING_COLUMNS = (  # of a velocity-command task only
 def print_table(result: dict[str, Any], source: str) -> None:
     """The results as a table: one row per episode, then the means (and std of the return)."""
     rows = result["episodes"]
+    changes = [perturb.Perturbation(p["name"], p["value"]) for p in result.get("perturbations", [])]
     print(
         f"{source}: {result['env_id']}, {plural(len(rows), 'episode')}, seed {result['seed']}, "
         f"{'deterministic' if result['deterministic'] else 'stochastic'}"
+        + (f", perturbed: {', '.join(p.label for p in changes)}" if changes else "")
     )
     columns = COLUMNS + (TRACKING_COLUMNS if TRACKING_KEYS[0] in rows[0] else ())
     print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in columns))
@@ -424,11 +431,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "(default 0)",
     )  # fmt: skip
     parser.add_argument("--stochastic", action="store_true", help="sample actions")
-    parser.add_argument("--best", action="store_true", help="best_model/, not model/")
-    parser.add_argument(
-        "--trust-pickle", action="store_true", help="load the model.zip and vecnormalize.pkl "
-        "of an older cpg-env: pickles, which can run any code when loaded",
-    )  # fmt: skip
+    parser.add_argument("--best", action="store_true", help="best_model.zip, not model.zip")
     parser.add_argument(
         "--torch-threads", type=_threads, default=DEFAULT_TORCH_THREADS, metavar="T",
         help=f"torch CPU threads (default {DEFAULT_TORCH_THREADS}; 0: torch's default, one per "
@@ -443,6 +446,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--camera", metavar="NAME", help=f"model camera of the video (default {TRACK_CAMERA!r})"
     )
     parser.add_argument("--plot", type=Path, help="PNG of outputs and joint angles, episode 1")
+    parser.add_argument(
+        "--perturb", type=perturb.argument, action="append", default=[], metavar="NAME[=VALUE]",
+        help=f"perturb the env, repeatable: {', '.join(perturb.PERTURBATIONS)} (units and "
+        "defaults: docs/robustness.md)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if (args.run_dir is None) == (args.open_loop is None):
         parser.error("give a RUN_DIR, or --open-loop ENV_ID")
@@ -486,11 +494,7 @@ def _agent(args: argparse.Namespace) -> tuple[Policy, str]:
     load_run_config(args.run_dir)  # a damaged run directory answers before torch loads
     from agents.build import load_agent
 
-    agent = load_agent(args.run_dir, best=args.best, trust_pickle=args.trust_pickle)
-    source = getattr(agent, "source", "")
-    if source:
-        print(f"agents.evaluate: using {source}", file=sys.stderr)
-    return agent, str(args.run_dir)
+    return load_agent(args.run_dir, best=args.best), str(args.run_dir)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -507,6 +511,7 @@ def main(argv: list[str] | None = None) -> int:
             args.plot,
             camera=args.camera,
             video_frames=args.video_frames,
+            perturbations=tuple(args.perturb),
         )
     except (ConfigError, OSError) as err:
         print(f"agents.evaluate: error: {err}", file=sys.stderr)

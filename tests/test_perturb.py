@@ -3,6 +3,12 @@ momenta, contact friction, actuator forces) or against an unperturbed twin of th
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -17,6 +23,7 @@ from agents.perturb import (
 )
 from cpg_env.robots.go1 import ACTION_SCALE, HOME
 
+ROOT = Path(__file__).resolve().parents[1]
 GO1_IDS = ("cpg_env/Go1-v0", "cpg_env/Go1Raw-v0", "cpg_env/Go1Foot-v0")
 STILL = {"reset_noise_scale": 0.0, "command": (0.0, 0.0, 0.0)}
 
@@ -308,3 +315,26 @@ def test_every_default_parses_and_builds_on_the_go1():
         env = perturbed("cpg_env/Go1-v0", name)
         env.reset(seed=0)
         env.step(env.action_space.sample())
+
+
+# ---------------------------------------------------------------------------- the CLI
+@pytest.mark.slow
+def test_evaluate_runs_with_a_perturbation_end_to_end(tmp_path):
+    out = tmp_path / "eval.json"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    command = [sys.executable, "-m", "agents.evaluate", "--open-loop", "cpg_env/Go1-v0",
+               "--episodes", "1", "--perturb", "payload=0.5", "--perturb", "push_lateral=2",
+               "--json", str(out)]  # fmt: skip
+    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "perturbed: payload=0.5, push_lateral=2" in done.stdout.splitlines()[0]
+    result = json.loads(out.read_text())
+    assert result["perturbations"] == [
+        {"name": "payload", "value": 0.5, "unit": "fraction of the torso's mass"},
+        {"name": "push_lateral", "value": 2.0, "unit": "N s"},
+    ]
+    assert len(result["episodes"]) == 1 and "fall_rate" in result
+    bad = subprocess.run(command[:-4] + ["--perturb", "payload=x"], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert bad.returncode == 2
+    assert "payload must be a number >= 0 (fraction of the torso's mass), got 'x'" in bad.stderr
