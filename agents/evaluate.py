@@ -431,7 +431,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "(default 0)",
     )  # fmt: skip
     parser.add_argument("--stochastic", action="store_true", help="sample actions")
-    parser.add_argument("--best", action="store_true", help="best_model.zip, not model.zip")
+    parser.add_argument("--best", action="store_true", help="best_model/, not model/")
+    parser.add_argument(
+        "--trust-pickle", action="store_true", help="load the model.zip and vecnormalize.pkl "
+        "of an older cpg-env: pickles, which can run any code when loaded",
+    )  # fmt: skip
     parser.add_argument(
         "--torch-threads", type=_threads, default=DEFAULT_TORCH_THREADS, metavar="T",
         help=f"torch CPU threads (default {DEFAULT_TORCH_THREADS}; 0: torch's default, one per "
@@ -494,7 +498,11 @@ def _agent(args: argparse.Namespace) -> tuple[Policy, str]:
     load_run_config(args.run_dir)  # a damaged run directory answers before torch loads
     from agents.build import load_agent
 
-    return load_agent(args.run_dir, best=args.best), str(args.run_dir)
+    agent = load_agent(args.run_dir, best=args.best, trust_pickle=args.trust_pickle)
+    source = getattr(agent, "source", "")
+    if source:
+        print(f"agents.evaluate: using {source}", file=sys.stderr)
+    return agent, str(args.run_dir)
 
 
 def main(argv: list[str] | None = None) -> int:
