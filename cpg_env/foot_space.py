@@ -129,8 +129,9 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     ``sin(theta)`` and ``cos(theta)``, one per leg each (:attr:`observation_structure`).
     info: the robot's, plus ``ik_projected`` (how many foot targets of this step, over physics
     steps and legs, were out of reach and projected onto the workspace), ``foot_target``
-    ``(frame_skip, legs, 3)`` (trunk frame, m), ``actuator_force`` ``(frame_skip, nu)`` and
-    ``cpg_state`` ``[theta | r | r']``. The robot's step is called with a zero action and its
+    ``(frame_skip, legs, 3)`` (trunk frame, m), ``actuator_force`` and ``actuator_velocity``
+    ``(frame_skip, nu)`` (what agents.evaluate's energy numbers need) and ``cpg_state``
+    ``[theta | r | r']``. The robot's step is called with a zero action and its
     reward kept: the robot must charge no cost on the action itself (the Go1's task charges
     the applied torques).
 
@@ -212,6 +213,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self._zero_action = np.zeros(tuple(env.action_space.shape or ()))
         self._commands = np.zeros((self._frame_skip, robot.model.nu))
         self._forces = np.zeros((self._frame_skip, robot.model.nu))
+        self._velocities = np.zeros((self._frame_skip, robot.model.nu))
         self._states = np.zeros((self._frame_skip, 5 * n))
         robot.do_simulation = self._do_simulation  # type: ignore[method-assign]
 
@@ -316,10 +318,12 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     def _do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
         """Stands in for the robot's ``do_simulation``: one servo target per physics step."""
         model, data = self._model, self._data
-        for command, applied in zip(self._commands, self._forces, strict=True):
+        rows = zip(self._commands, self._forces, self._velocities, strict=True)
+        for command, applied, speed in rows:
             data.ctrl[:] = command
             mujoco.mj_step(model, data)
             applied[:] = data.actuator_force
+            speed[:] = data.actuator_velocity
         mujoco.mj_rnePostConstraint(model, data)
 
     def _observation(self, obs: np.ndarray, state: FloatArray) -> FloatArray:
@@ -346,6 +350,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         info["ik_projected"] = projected
         info["foot_target"] = self._targets
         info["actuator_force"] = self._forces.copy()
+        info["actuator_velocity"] = self._velocities.copy()
         info["cpg_state"] = self._cpg_state(state)
         return self._observation(obs, state), float(reward), terminated, truncated, info
 

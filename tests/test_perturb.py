@@ -317,6 +317,21 @@ def test_every_default_parses_and_builds_on_the_go1():
         env.step(env.action_space.sample())
 
 
+def test_the_foot_space_id_reports_the_joint_power_that_evaluate_needs():
+    # agents.evaluate's cost of transport reads info["actuator_velocity"] of every physics step
+    env = gym.make("cpg_env/Go1Foot-v0", max_episode_steps=30)
+    _, data = robot(env)
+    env.reset(seed=0)
+    *_, info = env.step(env.action_space.sample())
+    assert info["actuator_velocity"].shape == info["actuator_force"].shape == (10, 12)
+    np.testing.assert_array_equal(info["actuator_velocity"][-1], data.actuator_velocity)
+    from agents.evaluate import run_episode
+    from agents.open_loop import OpenLoopAgent
+
+    agent = OpenLoopAgent("cpg_env/Go1Foot-v0", {}, np.zeros(8, dtype=np.float32))
+    assert np.isfinite(run_episode(env, agent, seed=0, deterministic=True)["cost_of_transport"])
+
+
 # ---------------------------------------------------------------------------- the CLI
 @pytest.mark.slow
 def test_evaluate_runs_with_a_perturbation_end_to_end(tmp_path):
