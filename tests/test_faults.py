@@ -308,6 +308,7 @@ def crafted_run(tmp_path: Path, marker: Path) -> Path:
     return run_dir
 
 
+@pytest.mark.slow
 def test_crafted_pickles_are_not_loaded_without_trust_pickle(tmp_path):
     marker = tmp_path / "marker"
     run_dir = crafted_run(tmp_path, marker)
@@ -384,6 +385,7 @@ def test_damaged_files_give_one_line_naming_them(trained, tmp_path):
     assert len(done.stderr.strip().splitlines()) == 2  # the "resuming from" line, the error
 
 
+@pytest.mark.slow
 def test_a_crafted_weights_file_is_refused(trained_quick, tmp_path):
     """torch.load(weights_only=True): a policy.pt that would run a command is not loaded,
     even with a manifest that vouches for it."""
