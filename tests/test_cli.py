@@ -226,6 +226,7 @@ def log_std(run_dir: Path) -> np.ndarray:
     return load_agent(run_dir).model.policy.log_std.detach().numpy()
 
 
+@pytest.mark.slow  # trains through the CLI
 def test_log_std_schedule_sets_the_noise_and_a_resumed_run_continues_it(tmp_path):
 
     # 4 envs x 64 steps per rollout: rollouts start at 0 and 256 steps, then 512 on resume.
@@ -241,6 +242,7 @@ def test_log_std_schedule_sets_the_noise_and_a_resumed_run_continues_it(tmp_path
     assert np.all(log_std(run_dir) == np.float32(-2.5))  # the schedule's end, held after it
 
 
+@pytest.mark.slow  # trains through the CLI
 def test_without_a_schedule_the_log_std_is_learned(tmp_path):
     run_dir = tmp_path / "run"
     train(ROOT / "configs" / "swimmer_raw.yaml", run_dir, "--no-progress")
