@@ -496,13 +496,45 @@ def test_backend_rllib_without_ray_gives_one_clear_line(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", BAD_TRAIN)
-def test_bad_training_input_gives_one_clear_line(args, message, tmp_path):
+def test_bad_training_input_gives_one_clear_line(args, message, tmp_path, capsys):
+    # In this process (train.main, what the script runs), so that the table stays quick; the
+    # sample below goes through the real script in a subprocess.
+    code = in_process(load_script("train.py").main, [*args(tmp_path), "--run-dir",
+                      str(tmp_path / "run")])  # fmt: skip
+    stderr = capsys.readouterr().err
+    assert code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], stderr
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("args, message", BAD_TRAIN[:3] + BAD_TRAIN[-3:])
+def test_bad_training_input_gives_one_clear_line_from_the_script(args, message, tmp_path):
     done = run("train.py", *args(tmp_path), "--run-dir", str(tmp_path / "run"), cwd=tmp_path)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], done.stderr
     assert not (tmp_path / "run").exists()
+
+
+def load_script(name: str):
+    """The repository's script ``name`` as a module (``train.py`` is no package module)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name.removesuffix(".py"), ROOT / name)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def in_process(main, argv: list[str]) -> int:
+    """``main(argv)``'s exit code; argparse's errors exit through SystemExit."""
+    try:
+        return main(argv)
+    except SystemExit as exit_:
+        return int(exit_.code or 0)
 
 
 @pytest.mark.slow
@@ -542,7 +574,20 @@ BAD_EVAL = [
 
 
 @pytest.mark.parametrize("args, message", BAD_EVAL)
-def test_bad_evaluation_input_gives_one_clear_line(args, message, tmp_path):
+def test_bad_evaluation_input_gives_one_clear_line(args, message, tmp_path, capsys, monkeypatch):
+    from agents.evaluate import main
+
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))  # restored afterwards
+    code = in_process(main, args(tmp_path))
+    stderr = capsys.readouterr().err
+    assert code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], stderr
+    assert not (tmp_path / "v.mp4").exists()
+
+
+@pytest.mark.parametrize("args, message", BAD_EVAL[:2] + BAD_EVAL[-2:])
+def test_bad_evaluation_input_gives_one_clear_line_from_the_script(args, message, tmp_path):
     done = run("-m", "agents.evaluate", *args(tmp_path), cwd=tmp_path)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
