@@ -145,7 +145,9 @@ def search(args: argparse.Namespace) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("robot", choices=sorted(ROBOT_KEYS), help="the robot's config key")
-    parser.add_argument("--samples", type=int, default=150, help="random fixed settings, one episode each")
+    parser.add_argument(
+        "--samples", type=int, default=150, help="random fixed settings, one episode each"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the random settings")
     parser.add_argument(
         "--set",
@@ -159,16 +161,23 @@ def main() -> None:
         nargs=2,
         type=float,
         metavar=("LOW", "HIGH"),
-        help="position mode: each sample draws a PD gain factor log-uniformly in [LOW, HIGH] (kp = factor x the default, kd = kp / 10)",
+        help="position mode: each sample draws a PD gain factor log-uniformly in [LOW, HIGH] "
+        "(kp = factor x the default, kd = kp / 10)",
     )
     parser.add_argument(
         "--grid",
         action="append",
         default=[],
         metavar="NAME=LOW:HIGH:COUNT",
-        help="a grid instead of random samples: COUNT values of input NAME from LOW to HIGH (repeatable)",
+        help="a grid instead of random samples: COUNT values of input NAME from LOW to HIGH "
+        "(repeatable)",
     )
-    parser.add_argument("--top", type=int, default=3, help="the best settings scored again on 10 episodes and listed")
+    parser.add_argument(
+        "--top",
+        type=int,
+        default=3,
+        help="the best settings scored again on 10 episodes and listed",
+    )
     parser.add_argument("--json", type=Path, help="write the best settings here")
     args = parser.parse_args()
     result = search(args)
