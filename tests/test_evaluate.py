@@ -227,3 +227,17 @@ def test_a_robot_without_a_command_reports_no_tracking_error():
                    cost_of_transport=1.0)  # fmt: skip
     summary = summarise("cpg_env/Swimmer-v0", True, 0, [episode])
     assert summary["fall_rate"] == 0.0 and "mean_tracking_error_lin_vel" not in summary
+
+
+def test_the_foot_space_id_has_an_open_loop_preset():
+    import gymnasium as gym
+
+    import cpg_env  # noqa: F401
+    from agents.open_loop import open_loop_agent
+    from cpg_env.foot_space import GO1_FOOT_OPEN_LOOP
+
+    agent = open_loop_agent("cpg_env/Go1Foot-v0")
+    env = gym.make(agent.env_id, **agent.env_kwargs)
+    expected = env.get_wrapper_attr("action_for")(**GO1_FOOT_OPEN_LOOP)
+    np.testing.assert_array_equal(agent.act(None), expected)
+    assert env.action_space.contains(agent.act(None))
