@@ -22,9 +22,9 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco import MujocoEnv
 from numpy.typing import ArrayLike, NDArray
 
+from cpg_env.action_map import SERVO, actuator_kinds
 from cpg_env.cpg import CPG, phase_shifts_for
 from cpg_env.legs import Legs
-from cpg_env.wrappers import SERVO, actuator_kinds
 
 __all__ = [
     "FOOT_SPACE_IDS",

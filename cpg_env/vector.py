@@ -792,30 +792,19 @@ class CPGVectorEnv(RobotVectorEnv):
             batch_size=self.num_envs,
             exact=True,
         )
-        # The layer's private maps are read, not copied by hand, so the two cannot drift.
-        self._u0, self._U = layer._u0, layer._U
-        self._torque = layer.mode == "torque"
-        if self._torque:
-            self._ctrl_mid, self._ctrl_half = layer._ctrl_mid, layer._ctrl_half
-        self._order = layer._to_actuator_order
+        # The single env's own map, not a copy of it, so that the two cannot drift.
+        self.action_map = layer.action_map
         self._ctrl_weight = layer.ctrl_cost_weight
-        self._feature_scale = layer._feature_scale
-        self._init_phase = layer._init_phase
         self._cpg_output: FloatArray = np.zeros((self.num_envs, self.frame_skip, n))
-        self.cpg.set_inputs(np.broadcast_to(self._u0, (self.num_envs, self._u0.size)))
+        u0 = self.action_map.u0
+        self.cpg.set_inputs(np.broadcast_to(u0, (self.num_envs, u0.size)))
 
     def _commands(self, actions: np.ndarray) -> FloatArray:
-        a = np.minimum(np.maximum(actions.astype(np.float64, copy=False), -1.0), 1.0)
-        # One (1, k) @ (k, w) product per env: the single env's vector-matrix product, bit
-        # for bit (one (N, k) @ (k, w) product rounds differently).
-        u = self._u0 + np.matmul(a[:, None, :], self._U)[:, 0]
+        u = self.action_map.inputs(actions.astype(np.float64, copy=False))
         self.cpg.set_inputs(u, validate=False)
         x = self.cpg.rollout(self.frame_skip).transpose(1, 0, 2)  # (N, k, n)
         self._cpg_output = x
-        commands = self._ctrl_mid + self._ctrl_half * x if self._torque else x
-        if self._order is not None:
-            commands = commands[..., self._order]
-        return np.ascontiguousarray(commands)
+        return np.ascontiguousarray(self.action_map.commands(x))
 
     def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
         # The robot charges no control cost (it is stepped with a zero action); the CPG layer
@@ -834,20 +823,14 @@ class CPGVectorEnv(RobotVectorEnv):
         return obs, reward - ctrl_cost
 
     def _draw_extra(self, rng: np.random.Generator) -> FloatArray | None:
-        if isinstance(self._init_phase, str):
-            return rng.uniform(0.0, 2.0 * np.pi, self.n_channels)
-        return np.asarray(self._init_phase, dtype=np.float64)
+        return self.action_map.draw_phase(rng)
 
     def _reset_extra(self, rows: IntArray, extra: list[FloatArray | None]) -> None:
         self.cpg.reset(np.array(extra), at_rest=True, rows=rows)
 
     def _observation(self, obs: FloatArray) -> FloatArray:
         state = self._state = self.cpg.state
-        n = self.n_channels
-        phi = state[:, :n]
-        return np.concatenate(
-            [obs, np.sin(phi), np.cos(phi), state[:, n:] * self._feature_scale], axis=1
-        )
+        return np.concatenate([obs, self.action_map.features(state)], axis=1)
 
     def _extra_reset_info(self, info: dict[str, Any]) -> None:
         info["cpg_state"] = self._state
