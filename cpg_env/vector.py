@@ -28,10 +28,7 @@ from numpy.typing import NDArray
 from cpg_env.cpg import BatchCPG
 from cpg_env.physics import FloatArray, IntArray, MujocoBatchBackend, PhysicsBackend
 from cpg_env.robots import ROBOTS, Robot, make_cpg, make_raw
-from cpg_env.robots.ant import AntEnv
-from cpg_env.robots.go1 import Go1Env, Go1Task
-from cpg_env.robots.half_cheetah import HalfCheetahEnv
-from cpg_env.robots.swimmer import SwimmerEnv
+from cpg_env.robots.task import RobotTask
 from cpg_env.wrappers import CPGAction
 
 __all__ = [
@@ -44,255 +41,6 @@ __all__ = [
     "make_cpg_vec",
     "make_raw_vec",
 ]
-
-
-# --------------------------------------------------------------------------- robot formulas
-class RobotTask:
-    """A robot's observation, reward, termination and info, written for a batch of envs.
-
-    Mirrors one of Gymnasium's v5 MuJoCo envs, reading its settings (reward weights, reset
-    noise, observation options) from an instance of it; every formula is an array operation
-    over the batch. Subclasses set the tracked position and the terms of their reward.
-    """
-
-    #: the subclass's counterpart, matched with ``isinstance`` on the robot
-    robot_class: type[MujocoEnv] = MujocoEnv
-    #: whether the formulas read ``cfrc_ext``
-    uses_cfrc_ext = False
-    #: info keys of a reset, in the single env's order
-    reset_keys: tuple[str, ...] = ()
-
-    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
-        self.dt = float(robot.dt)
-        self.init_qpos, self.init_qvel = robot.init_qpos.copy(), robot.init_qvel.copy()
-        self.noise = float(robot._reset_noise_scale)  # type: ignore[attr-defined]
-        self.forward_weight = float(robot._forward_reward_weight)  # type: ignore[attr-defined]
-        self.ctrl_cost_weight = float(robot._ctrl_cost_weight)  # type: ignore[attr-defined]
-        self.exclude_xy = bool(robot._exclude_current_positions_from_observation)  # type: ignore[attr-defined]
-        self.nq, self.nv = robot.model.nq, robot.model.nv
-
-    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
-        """``qpos, qvel`` of a reset, from the same draws as the robot's ``reset_model``."""
-        qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
-        qvel = self.init_qvel + self.noise * rng.standard_normal(self.nv)
-        return qpos, qvel
-
-    def position(self, physics: PhysicsBackend) -> FloatArray:
-        """What the forward velocity is the rate of, ``(N, 2)`` or ``(N, 1)``."""
-        raise NotImplementedError
-
-    def reset_rows(self, rows: IntArray) -> None:
-        """After the physics of ``rows`` was reset to the states of their ``draw_reset``
-        (in that order): the task's own state, for robots that keep one."""
-
-    def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
-        """The raw twin's ``ctrl`` for its actions (the robot's ``step`` maps them so)."""
-        return actions
-
-    def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
-        """The commands and forces ``(N, frame_skip, nu)`` of the step about to be scored,
-        for robots whose reward reads them."""
-
-    def observe(self, physics: PhysicsBackend) -> FloatArray:
-        raise NotImplementedError
-
-    def reset_info(self, physics: PhysicsBackend) -> dict[str, FloatArray]:
-        qpos = physics.qpos
-        info = {"x_position": qpos[:, 0].copy()}
-        if "y_position" in self.reset_keys:
-            info["y_position"] = qpos[:, 1].copy()
-            info["distance_from_origin"] = np.linalg.norm(qpos[:, :2], axis=1)
-        return info
-
-    def step_values(
-        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
-    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
-        """Reward, termination and info of an env step, given the tracked position before it
-        and the control cost of each env."""
-        raise NotImplementedError
-
-
-class SwimmerTask(RobotTask):
-    """Swimmer-v5 (and the N-joint swimmer): forward speed of the front tip, no termination."""
-
-    robot_class = SwimmerEnv
-    reset_keys = ("x_position", "y_position", "distance_from_origin")
-
-    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
-        qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
-        qvel = self.init_qvel + rng.uniform(-self.noise, self.noise, size=self.nv)
-        return qpos, qvel
-
-    def position(self, physics: PhysicsBackend) -> FloatArray:
-        return physics.qpos[:, 0:2].copy()
-
-    def observe(self, physics: PhysicsBackend) -> FloatArray:
-        qpos = physics.qpos[:, 2:] if self.exclude_xy else physics.qpos
-        return np.concatenate([qpos, physics.qvel], axis=1)
-
-    def step_values(
-        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
-    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
-        after = physics.qpos[:, 0:2]
-        velocity = (after - before) / self.dt
-        forward = self.forward_weight * velocity[:, 0]
-        info = {
-            "x_position": after[:, 0].copy(),
-            "y_position": after[:, 1].copy(),
-            "distance_from_origin": np.linalg.norm(after, axis=1),
-            "x_velocity": velocity[:, 0],
-            "y_velocity": velocity[:, 1],
-            "reward_forward": forward,
-            "reward_ctrl": -ctrl_cost,
-        }
-        return forward - ctrl_cost, np.zeros(len(forward), bool), info
-
-
-class HalfCheetahTask(RobotTask):
-    """HalfCheetah-v5: forward speed of the root, no termination."""
-
-    robot_class = HalfCheetahEnv
-    reset_keys = ("x_position",)
-
-    def position(self, physics: PhysicsBackend) -> FloatArray:
-        return physics.qpos[:, 0:1].copy()
-
-    def observe(self, physics: PhysicsBackend) -> FloatArray:
-        qpos = physics.qpos[:, 1:] if self.exclude_xy else physics.qpos
-        return np.concatenate([qpos, physics.qvel], axis=1)
-
-    def step_values(
-        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
-    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
-        after = physics.qpos[:, 0]
-        velocity = (after - before[:, 0]) / self.dt
-        forward = self.forward_weight * velocity
-        info = {
-            "x_position": after.copy(),
-            "x_velocity": velocity,
-            "reward_forward": forward,
-            "reward_ctrl": -ctrl_cost,
-        }
-        return forward - ctrl_cost, np.zeros(len(forward), bool), info
-
-
-class AntTask(RobotTask):
-    """Ant-v5: forward speed of the main body, survival reward, contact cost on ``cfrc_ext``,
-    termination when unhealthy."""
-
-    robot_class = AntEnv
-    uses_cfrc_ext = True
-    reset_keys = ("x_position", "y_position", "distance_from_origin")
-
-    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
-        super().__init__(robot, num_envs)
-        ant: Any = robot
-        self.main_body = int(robot.model.body(ant._main_body).id)
-        self.contact_weight = float(ant._contact_cost_weight)
-        self.healthy_weight = float(ant._healthy_reward)
-        self.terminate = bool(ant._terminate_when_unhealthy)
-        self.z_range = tuple(float(z) for z in ant._healthy_z_range)
-        self.force_low, self.force_high = (float(f) for f in ant._contact_force_range)
-        self.cfrc_in_obs = bool(ant._include_cfrc_ext_in_observation)
-
-    def position(self, physics: PhysicsBackend) -> FloatArray:
-        return physics.xpos[:, self.main_body, :2].copy()
-
-    def _contact_forces(self, physics: PhysicsBackend) -> FloatArray:
-        return np.clip(physics.cfrc_ext, self.force_low, self.force_high)
-
-    def observe(self, physics: PhysicsBackend) -> FloatArray:
-        qpos = physics.qpos[:, 2:] if self.exclude_xy else physics.qpos
-        parts = [qpos, physics.qvel]
-        if self.cfrc_in_obs:
-            parts.append(self._contact_forces(physics)[:, 1:].reshape(len(qpos), -1))
-        return np.concatenate(parts, axis=1)
-
-    def step_values(
-        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
-    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
-        qpos, qvel = physics.qpos, physics.qvel
-        velocity = (self.position(physics) - before) / self.dt
-        finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
-        z = qpos[:, 2]
-        healthy = finite & (self.z_range[0] <= z) & (z <= self.z_range[1])
-        forward = velocity[:, 0] * self.forward_weight
-        survive = healthy * self.healthy_weight
-        contact = self.contact_weight * np.square(self._contact_forces(physics)).sum(axis=(1, 2))
-        reward = forward + survive - (ctrl_cost + contact)
-        info = {
-            "x_position": qpos[:, 0].copy(),
-            "y_position": qpos[:, 1].copy(),
-            "distance_from_origin": np.linalg.norm(qpos[:, 0:2], axis=1),
-            "x_velocity": velocity[:, 0],
-            "y_velocity": velocity[:, 1],
-            "reward_forward": forward,
-            "reward_ctrl": -ctrl_cost,
-            "reward_contact": -contact,
-            "reward_survive": survive,
-        }
-        return reward, ~healthy & self.terminate, info
-
-
-class Go1VectorTask(RobotTask):
-    """The Go1's velocity command task: :class:`cpg_env.robots.go1.Go1Task`, the formulas the
-    single env calls, run on the batch's arrays."""
-
-    robot_class = Go1Env
-    reset_keys = ("command",)
-
-    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
-        assert isinstance(robot, Go1Env)
-        self.dt = float(robot.dt)
-        self.init_qpos, self.init_qvel = robot.init_qpos.copy(), robot.init_qvel.copy()
-        self.nq, self.nv = robot.model.nq, robot.model.nv
-        self.ctrl_cost_weight = 0.0  # torques and energy are reward terms of the task
-        self.formulas = Go1Task(robot.task_settings, num_envs)
-        self._pending: list[FloatArray] = []
-        self._ctrl = self._force = np.zeros((0, robot.model.nu))
-
-    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
-        qpos, qvel, command = self.formulas.draw_reset(rng, self.init_qpos, self.nv)
-        self._pending.append(command)
-        return qpos, qvel
-
-    def reset_rows(self, rows: IntArray) -> None:
-        self.formulas.reset(rows, np.array(self._pending))
-        self._pending.clear()
-
-    def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
-        return self.formulas.ctrl_of_action(actions)
-
-    def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
-        self._ctrl, self._force = ctrl[:, -1], force[:, -1]
-
-    def position(self, physics: PhysicsBackend) -> FloatArray:
-        return physics.qpos[:, 0:2].copy()
-
-    def observe(self, physics: PhysicsBackend) -> FloatArray:
-        return self.formulas.observe(physics.qpos, physics.qvel, physics.sensordata)
-
-    def reset_info(self, physics: PhysicsBackend) -> dict[str, FloatArray]:
-        return {"command": self.formulas.command.copy()}
-
-    def step_values(
-        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
-    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
-        return self.formulas.step(
-            physics.qpos, physics.qvel, physics.sensordata, self._ctrl, self._force
-        )
-
-
-TASKS: tuple[type[RobotTask], ...] = (SwimmerTask, HalfCheetahTask, AntTask, Go1VectorTask)
-
-
-def task_for(robot: MujocoEnv, num_envs: int = 1) -> RobotTask:
-    """The batched formulas of a robot for ``num_envs`` envs, by its class."""
-    for task in TASKS:
-        if isinstance(robot, task.robot_class):
-            return task(robot, num_envs)
-    names = ", ".join(t.robot_class.__name__ for t in TASKS)
-    raise ValueError(f"no batched formulas for {type(robot).__name__}; known robots: {names}")
 
 
 # --------------------------------------------------------------------------- vector envs
@@ -321,6 +69,7 @@ class RobotVectorEnv(VectorEnv):
 
     def __init__(
         self,
+        spec: Robot,
         template: gym.Env,
         num_envs: int,
         max_episode_steps: int | None,
@@ -335,8 +84,8 @@ class RobotVectorEnv(VectorEnv):
             raise ValueError(f"expected a MuJoCo robot, got {type(robot).__name__}")
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
-        self.robot = robot
-        self.task = task_for(robot, self.num_envs)
+        self.robot, self.robot_spec = robot, spec
+        self.task: RobotTask = spec.task(robot, self.num_envs)
         self.frame_skip = int(robot.frame_skip)
         self.physics: PhysicsBackend = MujocoBatchBackend(
             robot.model,
@@ -563,9 +312,9 @@ class RawVectorEnv(RobotVectorEnv):
         self, num_envs: int, robot: str, max_episode_steps: int | None = None, **kwargs: Any
     ) -> None:
         num_threads = _num_threads(kwargs)
-        self.robot_spec: Robot = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
+        spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
         template = make_raw(robot, **kwargs)
-        super().__init__(template, num_envs, max_episode_steps, num_threads)
+        super().__init__(spec, template, num_envs, max_episode_steps, num_threads)
         self._ctrl_weight = self.task.ctrl_cost_weight
         self._force_per_step = bool(getattr(self.robot, "force_per_physics_step", False))
 
@@ -610,9 +359,9 @@ class CPGVectorEnv(RobotVectorEnv):
         self, num_envs: int, robot: str, max_episode_steps: int | None = None, **kwargs: Any
     ) -> None:
         num_threads = _num_threads(kwargs)
-        self.robot_spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
+        spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
         template = make_cpg(robot, **kwargs)
-        super().__init__(template, num_envs, max_episode_steps, num_threads)
+        super().__init__(spec, template, num_envs, max_episode_steps, num_threads)
         assert isinstance(template, CPGAction)
         self._setup_cpg(template)
 

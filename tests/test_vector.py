@@ -250,6 +250,13 @@ def test_sb3_adapter_equals_dummy_vec_env_with_monitor():
     assert episodes >= 6
 
 
+def test_each_robots_task_lives_beside_its_env():
+    """One file per robot: its vector task is defined in the module of its single env."""
+    for robot in cpg_env.ROBOTS.values():
+        assert robot.task.__module__ == robot.env_class.__module__ == robot.raw_class.__module__
+        assert robot.task.__module__.startswith("cpg_env.robots.")
+
+
 def test_registry_covers_every_id():
     for env_id in ALL_IDS:
         spec = gym.spec(env_id)

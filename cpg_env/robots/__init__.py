@@ -14,13 +14,14 @@ from typing import Any
 
 from gymnasium.envs.mujoco import MujocoEnv
 
-from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, AntRawEnv, ant_cpg
-from cpg_env.robots.go1 import GO1_OPEN_LOOP, Go1Env, Go1RawEnv, go1_cpg
+from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, AntRawEnv, AntTask, ant_cpg
+from cpg_env.robots.go1 import GO1_OPEN_LOOP, Go1Env, Go1RawEnv, Go1VectorTask, go1_cpg
 from cpg_env.robots.half_cheetah import (
     HALF_CHEETAH_CPG,
     HALF_CHEETAH_OPEN_LOOP,
     HalfCheetahEnv,
     HalfCheetahRawEnv,
+    HalfCheetahTask,
 )
 from cpg_env.robots.swimmer import (
     SWIMMER5_CPG,
@@ -31,7 +32,9 @@ from cpg_env.robots.swimmer import (
     SwimmerNEnv,
     SwimmerNRawEnv,
     SwimmerRawEnv,
+    SwimmerTask,
 )
+from cpg_env.robots.task import RobotTask
 from cpg_env.wrappers import CPG_KWARGS, CPGAction
 
 __all__ = ["ROBOTS", "Robot", "UnknownKeywordError", "make_cpg", "make_raw", "robot_for"]
@@ -65,6 +68,8 @@ class Robot:
             and of its benchmark results.
         env_class: the robot's env, wrapped by :class:`~cpg_env.CPGAction`.
         raw_class: the raw twin (``env_class`` that also reports ``info["actuator_force"]``).
+        task: the robot's formulas for a batch, which the native vector env runs
+            (:class:`~cpg_env.robots.task.RobotTask`, built from an ``env_class`` instance).
         cpg_settings: ``(**overrides) -> CPGAction keywords``, the robot's CPG defaults.
         open_loop: fixed CPG inputs (rad, Hz) of the open-loop baseline; its ``make_kwargs``
             go to ``gymnasium.make``.
@@ -77,6 +82,7 @@ class Robot:
     key: str
     env_class: type[MujocoEnv]
     raw_class: type[MujocoEnv]
+    task: type[RobotTask]
     cpg_settings: Callable[..., dict[str, Any]]
     open_loop: dict[str, Any]
     robot_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -117,13 +123,20 @@ ROBOTS: dict[str, Robot] = {
     robot.name: robot
     for robot in (
         Robot(
-            "Swimmer", "swimmer", SwimmerEnv, SwimmerRawEnv, _merge(SWIMMER_CPG), SWIMMER_OPEN_LOOP
+            "Swimmer",
+            "swimmer",
+            SwimmerEnv,
+            SwimmerRawEnv,
+            SwimmerTask,
+            _merge(SWIMMER_CPG),
+            SWIMMER_OPEN_LOOP,
         ),
         Robot(
             "Swimmer5",
             "swimmer5",
             SwimmerNEnv,
             SwimmerNRawEnv,
+            SwimmerTask,
             _merge(SWIMMER5_CPG),
             SWIMMER5_OPEN_LOOP,
             robot_kwargs={"n_joints": 5},
@@ -133,11 +146,23 @@ ROBOTS: dict[str, Robot] = {
             "halfcheetah",
             HalfCheetahEnv,
             HalfCheetahRawEnv,
+            HalfCheetahTask,
             _merge(HALF_CHEETAH_CPG),
             HALF_CHEETAH_OPEN_LOOP,
         ),
-        Robot("Ant", "ant", AntEnv, AntRawEnv, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",)),
-        Robot("Go1", "go1", Go1Env, Go1RawEnv, go1_cpg, GO1_OPEN_LOOP, preset_keys=("gait",)),
+        Robot(
+            "Ant", "ant", AntEnv, AntRawEnv, AntTask, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",)
+        ),
+        Robot(
+            "Go1",
+            "go1",
+            Go1Env,
+            Go1RawEnv,
+            Go1VectorTask,
+            go1_cpg,
+            GO1_OPEN_LOOP,
+            preset_keys=("gait",),
+        ),
     )
 }
 

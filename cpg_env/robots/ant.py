@@ -9,13 +9,17 @@ hips sit (the Ant walks along +x): 1 front left (+x, +y), 2 back left, 3 back ri
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from gymnasium.envs.mujoco import ant_v5
+from gymnasium.envs.mujoco import MujocoEnv, ant_v5
+from numpy.typing import NDArray
 
 from cpg_env.cpg import phase_shifts_for
+from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
+from cpg_env.robots.task import V5Settings, V5SettingsMixin, V5Task
 
 __all__ = [
     "ANT_CPG",
@@ -25,6 +29,8 @@ __all__ = [
     "GAITS",
     "AntEnv",
     "AntRawEnv",
+    "AntSettings",
+    "AntTask",
     "ant_cpg",
 ]
 
@@ -59,13 +65,98 @@ GAITS = {name: _gait_phases(hips) for name, hips in _HIP_PHASES.items()}
 LIGHT_DIR = np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0)
 
 
-class AntEnv(QuietModelMixin, ant_v5.AntEnv):
+@dataclass(frozen=True)
+class AntSettings(V5Settings):
+    """Ant-v5's settings beyond those of every v5 robot."""
+
+    main_body: int  # the body whose x-y position is tracked
+    contact_cost_weight: float
+    healthy_reward: float
+    terminate_when_unhealthy: bool
+    healthy_z_range: tuple[float, float]
+    contact_force_range: tuple[float, float]
+    include_cfrc_ext_in_observation: bool
+
+
+class AntEnv(V5SettingsMixin, QuietModelMixin, ant_v5.AntEnv):
     """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`; only its
     light's direction differs (:data:`LIGHT_DIR`), which the physics never reads."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.model.light_dir[0] = LIGHT_DIR
+
+    @property
+    def task_settings(self) -> AntSettings:
+        low, high = self._contact_force_range
+        z_low, z_high = self._healthy_z_range
+        return AntSettings(
+            **vars(super().task_settings),
+            main_body=int(self.model.body(self._main_body).id),
+            contact_cost_weight=float(self._contact_cost_weight),
+            healthy_reward=float(self._healthy_reward),
+            terminate_when_unhealthy=bool(self._terminate_when_unhealthy),
+            healthy_z_range=(float(z_low), float(z_high)),
+            contact_force_range=(float(low), float(high)),
+            include_cfrc_ext_in_observation=bool(self._include_cfrc_ext_in_observation),
+        )
+
+
+class AntTask(V5Task):
+    """Ant-v5 for a batch: forward speed of the main body, survival reward, contact cost on
+    ``cfrc_ext``, termination when unhealthy."""
+
+    uses_cfrc_ext = True
+    reset_keys = ("x_position", "y_position", "distance_from_origin")
+
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
+        super().__init__(robot, num_envs)
+        s: AntSettings = robot.task_settings  # type: ignore[attr-defined]
+        self.main_body = s.main_body
+        self.contact_weight = s.contact_cost_weight
+        self.healthy_weight = s.healthy_reward
+        self.terminate = s.terminate_when_unhealthy
+        self.z_range = s.healthy_z_range
+        self.force_low, self.force_high = s.contact_force_range
+        self.cfrc_in_obs = s.include_cfrc_ext_in_observation
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.xpos[:, self.main_body, :2].copy()
+
+    def _contact_forces(self, physics: PhysicsBackend) -> FloatArray:
+        return np.clip(physics.cfrc_ext, self.force_low, self.force_high)
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        qpos = physics.qpos[:, 2:] if self.exclude_xy else physics.qpos
+        parts = [qpos, physics.qvel]
+        if self.cfrc_in_obs:
+            parts.append(self._contact_forces(physics)[:, 1:].reshape(len(qpos), -1))
+        return np.concatenate(parts, axis=1)
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        qpos, qvel = physics.qpos, physics.qvel
+        velocity = (self.position(physics) - before) / self.dt
+        finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
+        z = qpos[:, 2]
+        healthy = finite & (self.z_range[0] <= z) & (z <= self.z_range[1])
+        forward = velocity[:, 0] * self.forward_weight
+        survive = healthy * self.healthy_weight
+        contact = self.contact_weight * np.square(self._contact_forces(physics)).sum(axis=(1, 2))
+        reward = forward + survive - (ctrl_cost + contact)
+        info = {
+            "x_position": qpos[:, 0].copy(),
+            "y_position": qpos[:, 1].copy(),
+            "distance_from_origin": np.linalg.norm(qpos[:, 0:2], axis=1),
+            "x_velocity": velocity[:, 0],
+            "y_velocity": velocity[:, 1],
+            "reward_forward": forward,
+            "reward_ctrl": -ctrl_cost,
+            "reward_contact": -contact,
+            "reward_survive": survive,
+        }
+        return reward, ~healthy & self.terminate, info
 
 
 class AntRawEnv(ActuatorForceInfoMixin, AntEnv):

@@ -33,7 +33,9 @@ from gymnasium.envs.mujoco import MujocoEnv
 from numpy.typing import NDArray
 
 from cpg_env.cpg import phase_shifts_for
+from cpg_env.physics import PhysicsBackend
 from cpg_env.robots._mujoco import ServoForceInfoMixin
+from cpg_env.robots.task import RobotTask
 
 __all__ = [
     "ACTION_SCALE",
@@ -51,6 +53,7 @@ __all__ = [
     "Go1RawEnv",
     "Go1Settings",
     "Go1Task",
+    "Go1VectorTask",
     "go1_cpg",
     "go1_model",
     "scene_path",
@@ -554,6 +557,52 @@ class Go1Env(MujocoEnv, utils.EzPickle):
 class Go1RawEnv(ServoForceInfoMixin, Go1Env):
     """The joint-target twin: :class:`Go1Env` with ``info["actuator_force"]`` and
     ``info["actuator_velocity"]`` of every physics step."""
+
+
+class Go1VectorTask(RobotTask):
+    """:class:`Go1Task` as the native vector env's task: the formulas the single env calls,
+    run on the batch's arrays."""
+
+    reset_keys = ("command",)
+
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
+        super().__init__(robot, num_envs)
+        self.init_qpos = robot.init_qpos.copy()
+        settings: Go1Settings = robot.task_settings  # type: ignore[attr-defined]
+        self.formulas = Go1Task(settings, num_envs)
+        self._pending: list[FloatArray] = []
+        self._ctrl = self._force = np.zeros((0, robot.model.nu))
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        qpos, qvel, command = self.formulas.draw_reset(rng, self.init_qpos, self.nv)
+        self._pending.append(command)
+        return qpos, qvel
+
+    def reset_rows(self, rows: Any) -> None:
+        self.formulas.reset(rows, np.array(self._pending))
+        self._pending.clear()
+
+    def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
+        return self.formulas.ctrl_of_action(actions)
+
+    def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
+        self._ctrl, self._force = ctrl[:, -1], force[:, -1]
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.qpos[:, 0:2].copy()
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        return self.formulas.observe(physics.qpos, physics.qvel, physics.sensordata)
+
+    def reset_info(self, physics: PhysicsBackend) -> dict[str, FloatArray]:
+        return {"command": self.formulas.command.copy()}
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, BoolArray, dict[str, Any]]:
+        return self.formulas.step(
+            physics.qpos, physics.qvel, physics.sensordata, self._ctrl, self._force
+        )
 
 
 # ---------------------------------------------------------------------------- CPG presets

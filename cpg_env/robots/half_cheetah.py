@@ -6,10 +6,15 @@ fshin, ffoot (back leg hip to foot, then front leg). Gears 120, 90, 60, 120, 60,
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from gymnasium.envs.mujoco import half_cheetah_v5
+from numpy.typing import NDArray
 
+from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
+from cpg_env.robots.task import V5SettingsMixin, V5Task
 
 __all__ = [
     "CHANNELS",
@@ -17,12 +22,13 @@ __all__ = [
     "HALF_CHEETAH_OPEN_LOOP",
     "HalfCheetahEnv",
     "HalfCheetahRawEnv",
+    "HalfCheetahTask",
 ]
 
 CHANNELS = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 
 
-class HalfCheetahEnv(QuietModelMixin, half_cheetah_v5.HalfCheetahEnv):
+class HalfCheetahEnv(V5SettingsMixin, QuietModelMixin, half_cheetah_v5.HalfCheetahEnv):
     """HalfCheetah-v5 exactly, but its ``settotalmass`` is applied after compiling.
 
     MuJoCo 4 warns about ``<compiler settotalmass>`` and writes ``MUJOCO_LOG.TXT``; the model
@@ -32,6 +38,33 @@ class HalfCheetahEnv(QuietModelMixin, half_cheetah_v5.HalfCheetahEnv):
 
 class HalfCheetahRawEnv(ActuatorForceInfoMixin, HalfCheetahEnv):
     """The raw twin: :class:`HalfCheetahEnv` with ``info["actuator_force"]``."""
+
+
+class HalfCheetahTask(V5Task):
+    """HalfCheetah-v5 for a batch: forward speed of the root, no termination."""
+
+    reset_keys = ("x_position",)
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.qpos[:, 0:1].copy()
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        qpos = physics.qpos[:, 1:] if self.exclude_xy else physics.qpos
+        return np.concatenate([qpos, physics.qvel], axis=1)
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        after = physics.qpos[:, 0]
+        velocity = (after - before[:, 0]) / self.dt
+        forward = self.forward_weight * velocity
+        info = {
+            "x_position": after.copy(),
+            "x_velocity": velocity,
+            "reward_forward": forward,
+            "reward_ctrl": -ctrl_cost,
+        }
+        return forward - ctrl_cost, np.zeros(len(forward), bool), info
 
 
 # Chain coupling back thigh -> ... -> front foot, one learned phase shift per neighbour pair.

@@ -14,9 +14,12 @@ from typing import Any
 
 import numpy as np
 from gymnasium import utils
-from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
+from gymnasium.envs.mujoco import swimmer_v5
+from numpy.typing import NDArray
 
+from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
+from cpg_env.robots.task import V5SettingsMixin, V5Task
 
 __all__ = [
     "SWIMMER5_CPG",
@@ -27,6 +30,7 @@ __all__ = [
     "SwimmerNEnv",
     "SwimmerNRawEnv",
     "SwimmerRawEnv",
+    "SwimmerTask",
     "swimmer_xml",
 ]
 
@@ -108,6 +112,10 @@ def swimmer_xml(n_joints: int) -> str:
     return "".join(parts)
 
 
+class SwimmerEnv(V5SettingsMixin, swimmer_v5.SwimmerEnv):
+    """Gymnasium's ``Swimmer-v5`` exactly, with its settings for :class:`SwimmerTask`."""
+
+
 class SwimmerNEnv(QuietModelMixin, SwimmerEnv):
     """Gymnasium's ``Swimmer-v5`` with ``n_joints`` actuated joints instead of 2.
 
@@ -145,6 +153,42 @@ class SwimmerRawEnv(ActuatorForceInfoMixin, SwimmerEnv):
 
 class SwimmerNRawEnv(ActuatorForceInfoMixin, SwimmerNEnv):
     """The raw twin of the N-joint swimmer: :class:`SwimmerNEnv` with ``info["actuator_force"]``."""
+
+
+class SwimmerTask(V5Task):
+    """Swimmer-v5 (and the N-joint swimmer) for a batch: forward speed of the front tip, no
+    termination."""
+
+    reset_keys = ("x_position", "y_position", "distance_from_origin")
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
+        qvel = self.init_qvel + rng.uniform(-self.noise, self.noise, size=self.nv)
+        return qpos, qvel
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        return physics.qpos[:, 0:2].copy()
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        qpos = physics.qpos[:, 2:] if self.exclude_xy else physics.qpos
+        return np.concatenate([qpos, physics.qvel], axis=1)
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        after = physics.qpos[:, 0:2]
+        velocity = (after - before) / self.dt
+        forward = self.forward_weight * velocity[:, 0]
+        info = {
+            "x_position": after[:, 0].copy(),
+            "y_position": after[:, 1].copy(),
+            "distance_from_origin": np.linalg.norm(after, axis=1),
+            "x_velocity": velocity[:, 0],
+            "y_velocity": velocity[:, 1],
+            "reward_forward": forward,
+            "reward_ctrl": -ctrl_cost,
+        }
+        return forward - ctrl_cost, np.zeros(len(forward), bool), info
 
 
 # CPG settings of the swimmers (CPGAction kwargs). Position mode: with these PD gains a hand-set

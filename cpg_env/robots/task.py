@@ -1,0 +1,138 @@
+"""What a robot's task is to the native vector env: :class:`RobotTask`, its reward, termination,
+observation and reset distribution written as array formulas over a batch of envs.
+
+Each robot's module defines its task beside its Gymnasium env (``SwimmerTask`` beside
+``SwimmerEnv``, ...), and its registry row (:data:`cpg_env.robots.ROBOTS`) names it; the vector
+env builds it from the single env's instance, whose ``task_settings`` it reads. The tasks of
+Gymnasium's v5 robots (:class:`V5Task`) mirror the robot's own ``step`` formula for formula:
+env ``i`` of the vector env equals the single env (``tests/test_vector.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium.envs.mujoco import MujocoEnv
+from numpy.typing import NDArray
+
+from cpg_env.physics import FloatArray, IntArray, PhysicsBackend
+
+__all__ = ["RobotTask", "V5Settings", "V5SettingsMixin", "V5Task"]
+
+
+class RobotTask:
+    """A robot's observation, reward, termination and info, written for a batch of envs.
+
+    Built from an instance of the robot's single env (its settings: reward weights, reset
+    noise, observation options) for ``num_envs`` envs; every formula is an array operation
+    over the batch, reading the physics only through a :class:`~cpg_env.physics.PhysicsBackend`.
+    """
+
+    #: whether the formulas read ``cfrc_ext``
+    uses_cfrc_ext = False
+    #: info keys of a reset, in the single env's order
+    reset_keys: tuple[str, ...] = ()
+    #: the raw twin's control cost weight (``weight * sum(action ** 2)``)
+    ctrl_cost_weight = 0.0
+    nq: int
+    nv: int
+
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
+        self.nq, self.nv = robot.model.nq, robot.model.nv
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        """``qpos, qvel`` of a reset, from the same draws as the robot's ``reset_model``."""
+        raise NotImplementedError
+
+    def reset_rows(self, rows: IntArray) -> None:
+        """After the physics of ``rows`` was reset to the states of their ``draw_reset``
+        (in that order): the task's own state, for robots that keep one."""
+
+    def position(self, physics: PhysicsBackend) -> FloatArray:
+        """What the forward velocity is the rate of, ``(N, 2)`` or ``(N, 1)``."""
+        raise NotImplementedError
+
+    def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
+        """The raw twin's ``ctrl`` for its actions (the robot's ``step`` maps them so)."""
+        return actions
+
+    def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
+        """The commands and forces ``(N, frame_skip, nu)`` of the step about to be scored,
+        for robots whose reward reads them."""
+
+    def observe(self, physics: PhysicsBackend) -> FloatArray:
+        raise NotImplementedError
+
+    def reset_info(self, physics: PhysicsBackend) -> dict[str, FloatArray]:
+        qpos = physics.qpos
+        info = {"x_position": qpos[:, 0].copy()}
+        if "y_position" in self.reset_keys:
+            info["y_position"] = qpos[:, 1].copy()
+            info["distance_from_origin"] = np.linalg.norm(qpos[:, :2], axis=1)
+        return info
+
+    def step_values(
+        self, physics: PhysicsBackend, before: FloatArray, ctrl_cost: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], dict[str, Any]]:
+        """Reward, termination and info of an env step, given the tracked position before it
+        and the control cost of each env."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class V5Settings:
+    """The settings every Gymnasium v5 locomotion robot's formulas read, from its instance."""
+
+    dt: float
+    init_qpos: FloatArray
+    init_qvel: FloatArray
+    reset_noise_scale: float
+    forward_reward_weight: float
+    ctrl_cost_weight: float
+    exclude_current_positions_from_observation: bool
+
+
+class V5SettingsMixin:
+    """For subclasses of Gymnasium's v5 robots: :attr:`task_settings`, the constructor's
+    settings that Gymnasium keeps in private attributes, read in one place."""
+
+    dt: float
+    init_qpos: FloatArray
+    init_qvel: FloatArray
+
+    @property
+    def task_settings(self) -> V5Settings:
+        return V5Settings(
+            dt=float(self.dt),
+            init_qpos=self.init_qpos.copy(),
+            init_qvel=self.init_qvel.copy(),
+            reset_noise_scale=float(self._reset_noise_scale),  # type: ignore[attr-defined]
+            forward_reward_weight=float(self._forward_reward_weight),  # type: ignore[attr-defined]
+            ctrl_cost_weight=float(self._ctrl_cost_weight),  # type: ignore[attr-defined]
+            exclude_current_positions_from_observation=bool(
+                self._exclude_current_positions_from_observation  # type: ignore[attr-defined]
+            ),
+        )
+
+
+class V5Task(RobotTask):
+    """A Gymnasium v5 robot's task: its settings, and the reset noise of Ant-v5 and
+    HalfCheetah-v5 (uniform on ``qpos``, normal on ``qvel``)."""
+
+    def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
+        super().__init__(robot, num_envs)
+        settings: V5Settings = robot.task_settings  # type: ignore[attr-defined]
+        self.settings = settings
+        self.dt = settings.dt
+        self.init_qpos, self.init_qvel = settings.init_qpos, settings.init_qvel
+        self.noise = settings.reset_noise_scale
+        self.forward_weight = settings.forward_reward_weight
+        self.ctrl_cost_weight = settings.ctrl_cost_weight
+        self.exclude_xy = settings.exclude_current_positions_from_observation
+
+    def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+        qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
+        qvel = self.init_qvel + self.noise * rng.standard_normal(self.nv)
+        return qpos, qvel
