@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from cpg_env.action_map import SERVO, actuator_kinds
 from cpg_env.cpg import CPG, phase_shifts_for
 from cpg_env.legs import Legs
+from cpg_env.stepping import drive
 
 __all__ = [
     "FOOT_SPACE_IDS",
@@ -215,7 +216,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self._forces = np.zeros((self._frame_skip, robot.model.nu))
         self._velocities = np.zeros((self._frame_skip, robot.model.nu))
         self._states = np.zeros((self._frame_skip, 5 * n))
-        robot.do_simulation = self._do_simulation  # type: ignore[method-assign]
+        drive(robot, self._commands, self._forces, self._velocities)
 
     # ------------------------------------------------------------------ set-up
     def _leg_servos(self, model: mujoco.MjModel) -> NDArray[np.intp]:
@@ -314,17 +315,6 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         q, projected = self.legs.ik(self._targets)
         self._commands[:, self._servos] = q.reshape(self._frame_skip, -1)
         return int(projected.sum())
-
-    def _do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
-        """Stands in for the robot's ``do_simulation``: one servo target per physics step."""
-        model, data = self._model, self._data
-        rows = zip(self._commands, self._forces, self._velocities, strict=True)
-        for command, applied, speed in rows:
-            data.ctrl[:] = command
-            mujoco.mj_step(model, data)
-            applied[:] = data.actuator_force
-            speed[:] = data.actuator_velocity
-        mujoco.mj_rnePostConstraint(model, data)
 
     def _observation(self, obs: np.ndarray, state: FloatArray) -> FloatArray:
         n = self.cpg.n

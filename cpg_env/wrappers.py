@@ -12,7 +12,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco import MujocoEnv
@@ -26,6 +25,7 @@ from cpg_env.action_map import (
     channel_actuators,
 )
 from cpg_env.cpg import CPG
+from cpg_env.stepping import drive
 
 __all__ = [
     "CPG_KWARGS",
@@ -231,17 +231,16 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
     def _take_over_robot(self, robot: MujocoEnv) -> None:
         """Make the CPG drive the robot's physics: Gymnasium holds one ``ctrl`` over all
         ``frame_skip`` physics steps, while the CPG gives each physics step its own command
-        (:meth:`_do_simulation`). The robot's own ``step`` then computes observation, reward
-        and termination as it always does.
+        (:func:`cpg_env.stepping.drive`: a registered robot plays them in Gymnasium's stepping
+        hook). The robot's own ``step`` then computes observation, reward and termination as
+        it always does.
         """
         model = robot.model
         self._zero_action = np.zeros(model.nu)
         self._commands = np.zeros((self._frame_skip, model.nu))
         self._forces = np.zeros((self._frame_skip, model.nu))
         self._velocities = np.zeros((self._frame_skip, model.nu))
-        self._ctrl, self._actuator_force = self._data.ctrl, self._data.actuator_force
-        self._actuator_velocity = self._data.actuator_velocity
-        robot.do_simulation = self._do_simulation  # type: ignore[method-assign]
+        drive(robot, self._commands, self._forces, self._velocities)
 
     def action_for(self, **values: Any) -> np.ndarray:
         """The action that sets the learned inputs to the given values (others at mid-range).
@@ -259,18 +258,6 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         return self.action_map.action_for(**values)
 
     # ------------------------------------------------------------------ stepping
-    def _do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
-        """Stands in for the robot's ``do_simulation``: one command per physics step."""
-        model, data = self._model, self._data
-        ctrl, force, velocity = self._ctrl, self._actuator_force, self._actuator_velocity
-        rows = zip(self._commands, self._forces, self._velocities, strict=True)
-        for command, applied, moved in rows:
-            ctrl[:] = command
-            mujoco.mj_step(model, data)
-            applied[:] = force
-            moved[:] = velocity
-        mujoco.mj_rnePostConstraint(model, data)
-
     def _observation(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
         """The robot's observation followed by the CPG features of the state ``z``."""
         return np.concatenate([obs, self.action_map.features(z)])

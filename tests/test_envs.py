@@ -448,3 +448,29 @@ def test_keyword_list_follows_the_signature():
 
     params = set(inspect.signature(CPGAction.__init__).parameters) - {"self", "env"}
     assert set(cpg_env.wrappers.CPG_KWARGS) == params - {"ctrl_cost_weight"}
+
+
+@pytest.mark.parametrize("env_id", [*ENV_IDS, "cpg_env/Go1Foot-v0"])
+def test_registered_robots_step_through_gymnasiums_hook(env_id):
+    """The CPG layer drives a registered robot through MujocoEnv._step_mujoco_simulation (a
+    method of its class), not by replacing do_simulation on the instance."""
+    robot = gym.make(env_id).unwrapped
+    assert "do_simulation" not in vars(robot) and robot.commands_attached
+
+
+def test_a_foreign_env_wrapped_by_hand_has_do_simulation_replaced():
+    robot = gym.make("Swimmer-v5").unwrapped
+    CPGAction(robot, amplitude=1.0, frequency={"low": 0.2, "high": 1.0}, kp=20.0, kd=2.0)
+    assert "do_simulation" in vars(robot)
+
+
+def test_a_raw_twin_wrapped_by_hand_steps_as_the_gymnasium_robot_wrapped_by_hand():
+    """The hook path (a registered robot) and the replaced do_simulation (a foreign env)
+    give the same numbers."""
+    kwargs = dict(amplitude={"low": 0, "high": 1}, frequency={"low": 0.2, "high": 1.0})
+    envs = [CPGAction(gym.make(i), **kwargs, kp=20.0, kd=2.0)
+            for i in ("cpg_env/SwimmerRaw-v0", "Swimmer-v5")]  # fmt: skip
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 3)).astype(np.float32)
+    runs = [rollout(env, 7, actions) for env in envs]
+    for x, y in zip(*runs, strict=True):
+        np.testing.assert_array_equal(x, y)

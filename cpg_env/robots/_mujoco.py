@@ -144,10 +144,14 @@ class ActuatorForceInfoMixin:
     frame_skip: int
     model: mujoco.MjModel
     data: mujoco.MjData
+    commands_attached: bool  # a property of cpg_env.stepping.PerStepCommandsMixin
     #: whether ``actuator_force`` is recorded at every physics step (else the last one repeats)
     force_per_physics_step = False
 
     def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
+        if self.commands_attached:  # wrapped by hand in a CPG layer, which records itself
+            super()._step_mujoco_simulation(ctrl, n_frames)  # type: ignore[misc]
+            return
         model, data = self.model, self.data
         data.ctrl[:] = ctrl
         self._velocities = velocities = np.empty((n_frames, model.nu))
@@ -158,8 +162,9 @@ class ActuatorForceInfoMixin:
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
-        info["actuator_force"] = np.repeat(self.data.actuator_force[None], self.frame_skip, 0)
-        info["actuator_velocity"] = self._velocities
+        if not self.commands_attached:  # else the CPG layer reports its own
+            info["actuator_force"] = np.repeat(self.data.actuator_force[None], self.frame_skip, 0)
+            info["actuator_velocity"] = self._velocities
         return obs, reward, terminated, truncated, info
 
 
@@ -171,9 +176,13 @@ class ServoForceInfoMixin:
     frame_skip: int
     model: mujoco.MjModel
     data: mujoco.MjData
+    commands_attached: bool  # a property of cpg_env.stepping.PerStepCommandsMixin
     force_per_physics_step = True
 
     def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
+        if self.commands_attached:  # wrapped by hand in a CPG layer, which records itself
+            super()._step_mujoco_simulation(ctrl, n_frames)  # type: ignore[misc]
+            return
         model, data = self.model, self.data
         data.ctrl[:] = ctrl
         self._forces = forces = np.empty((n_frames, model.nu))
@@ -186,6 +195,7 @@ class ServoForceInfoMixin:
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
-        info["actuator_force"] = self._forces
-        info["actuator_velocity"] = self._velocities
+        if not self.commands_attached:  # else the CPG layer reports its own
+            info["actuator_force"] = self._forces
+            info["actuator_velocity"] = self._velocities
         return obs, reward, terminated, truncated, info

@@ -20,6 +20,7 @@ from cpg_env.cpg import phase_shifts_for
 from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
 from cpg_env.robots.task import V5Settings, V5SettingsMixin, V5Task
+from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
     "ANT_CPG",
@@ -78,7 +79,7 @@ class AntSettings(V5Settings):
     include_cfrc_ext_in_observation: bool
 
 
-class AntEnv(V5SettingsMixin, QuietModelMixin, ant_v5.AntEnv):
+class AntEnv(PerStepCommandsMixin, V5SettingsMixin, QuietModelMixin, ant_v5.AntEnv):
     """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`; only its
     light's direction differs (:data:`LIGHT_DIR`), which the physics never reads."""
 

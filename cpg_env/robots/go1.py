@@ -36,6 +36,7 @@ from cpg_env.cpg import phase_shifts_for
 from cpg_env.physics import PhysicsBackend
 from cpg_env.robots._mujoco import ServoForceInfoMixin
 from cpg_env.robots.task import RobotTask
+from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
     "ACTION_SCALE",
@@ -422,7 +423,7 @@ class Go1Task:
 
 
 # ---------------------------------------------------------------------------- envs
-class Go1Env(MujocoEnv, utils.EzPickle):
+class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
     """Menagerie's Go1 following a velocity command, actions the servo targets around home.
 
     Action ``Box(-1, 1, (12,), float32)``, clipped: targets ``HOME + action_scale * action``

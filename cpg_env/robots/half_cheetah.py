@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
 from cpg_env.robots.task import V5SettingsMixin, V5Task
+from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
     "CHANNELS",
@@ -28,7 +29,9 @@ __all__ = [
 CHANNELS = ("bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot")
 
 
-class HalfCheetahEnv(V5SettingsMixin, QuietModelMixin, half_cheetah_v5.HalfCheetahEnv):
+class HalfCheetahEnv(
+    PerStepCommandsMixin, V5SettingsMixin, QuietModelMixin, half_cheetah_v5.HalfCheetahEnv
+):
     """HalfCheetah-v5 exactly, but its ``settotalmass`` is applied after compiling.
 
     MuJoCo 4 warns about ``<compiler settotalmass>`` and writes ``MUJOCO_LOG.TXT``; the model

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
 from cpg_env.robots.task import V5SettingsMixin, V5Task
+from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
     "SWIMMER5_CPG",
@@ -112,7 +113,7 @@ def swimmer_xml(n_joints: int) -> str:
     return "".join(parts)
 
 
-class SwimmerEnv(V5SettingsMixin, swimmer_v5.SwimmerEnv):
+class SwimmerEnv(PerStepCommandsMixin, V5SettingsMixin, swimmer_v5.SwimmerEnv):
     """Gymnasium's ``Swimmer-v5`` exactly, with its settings for :class:`SwimmerTask`."""
 
 
