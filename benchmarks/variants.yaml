@@ -138,6 +138,8 @@ go1:
   # trot that walks. cpg_nominal centres every range on that open-loop trot (the registry's
   # preset): amplitudes 0 to twice the preset's, frequency 2.7 +- 1 Hz, offsets the preset's
   # +- 0.2 rad (hips) and +- 0.3 rad (thighs, calves).
+  cpg_base: {arm: cpg}
+  raw_base: {arm: raw}
   cpg_nominal:
     arm: cpg
     set:
@@ -147,3 +149,7 @@ go1:
   # The raw arm stood still at home from 50k on (no falls, planar error 0.76 m/s, the size of
   # the commands). Its partner trial: Playground's PPO entropy cost, 0.01, to keep exploring.
   raw_ent001: {arm: raw, set: [ppo.ent_coef=0.01]}
+  # The foot-space arm (issue: CPGs in foot space): the CPG arm's PPO and budget on
+  # cpg_env/Go1Foot-v0 (CPG-RL's oscillators and inverse kinematics, trot), through Gymnasium's
+  # envs one by one (it has no native vector env yet).
+  cpg_foot: {arm: cpg, set: [env_id=cpg_env/Go1Foot-v0, vec_env=dummy]}
