@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from cpg_env.action_map import SERVO, actuator_kinds
 from cpg_env.cpg import CPG, phase_shifts_for
 from cpg_env.legs import Legs
+from cpg_env.robots import FOOT_SPACE_IDS  # registered by cpg_env/__init__.py
 from cpg_env.stepping import drive
 
 __all__ = [
@@ -408,9 +409,3 @@ def make_go1_foot(**kwargs: Any) -> FootSpaceCPG:
     layer = {k: v for k, v in kwargs.items() if k in FOOT_SPACE_KWARGS}
     robot = {k: v for k, v in kwargs.items() if k not in FOOT_SPACE_KWARGS}
     return FootSpaceCPG(Go1Env(**robot), **layer)
-
-
-# Ids registered by cpg_env/__init__.py beside the ROBOTS table (entry point, episode steps).
-FOOT_SPACE_IDS: Mapping[str, tuple[str, int]] = {
-    "cpg_env/Go1Foot-v0": ("cpg_env.foot_space:make_go1_foot", 1000),
-}

@@ -648,3 +648,11 @@ def test_readme_cpg_example_runs():
     assert namespace["batch"].output().shape == (64, 5)
     phi = namespace["cpg"].phi.ravel()
     np.testing.assert_allclose(phi[:-1] - phi[1:], math.pi / 5, atol=1e-6)
+
+
+@pytest.mark.parametrize("module", ["cpg_env.cpg", "cpg_env"])
+def test_import_loads_no_mujoco(module):
+    """The CPG maths and the registration are light: MuJoCo loads when an env is made."""
+    code = f"import sys, {module}; assert 'mujoco' not in sys.modules, sorted(sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]

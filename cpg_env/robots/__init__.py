@@ -3,41 +3,36 @@ tests all read, and the factories that ``gymnasium.make`` calls.
 
 ``make_cpg(robot, **kwargs)`` builds the robot under CPG control; ``make_raw(robot, **kwargs)``
 its raw-action twin (same model, reward and episode length, observation without the CPG part).
+
+This module is light: a row names its robot's module and the :class:`RobotParts` in it
+(``"cpg_env.robots.ant:ANT"``), which load, with MuJoCo, when first used. Adding a robot is
+its module (env, raw twin, task, CPG presets, parts) and one row here.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from gymnasium.envs.mujoco import MujocoEnv
+if TYPE_CHECKING:
+    from gymnasium.envs.mujoco import MujocoEnv
 
-from cpg_env.robots.ant import ANT_OPEN_LOOP, AntEnv, AntRawEnv, AntTask, ant_cpg
-from cpg_env.robots.go1 import GO1_OPEN_LOOP, Go1Env, Go1RawEnv, Go1VectorTask, go1_cpg
-from cpg_env.robots.half_cheetah import (
-    HALF_CHEETAH_CPG,
-    HALF_CHEETAH_OPEN_LOOP,
-    HalfCheetahEnv,
-    HalfCheetahRawEnv,
-    HalfCheetahTask,
-)
-from cpg_env.robots.swimmer import (
-    SWIMMER5_CPG,
-    SWIMMER5_OPEN_LOOP,
-    SWIMMER_CPG,
-    SWIMMER_OPEN_LOOP,
-    SwimmerEnv,
-    SwimmerNEnv,
-    SwimmerNRawEnv,
-    SwimmerRawEnv,
-    SwimmerTask,
-)
-from cpg_env.robots.task import RobotTask
-from cpg_env.wrappers import CPG_KWARGS, CPGAction
+    from cpg_env.robots.task import RobotParts, RobotTask
+    from cpg_env.wrappers import CPGAction
 
-__all__ = ["ROBOTS", "Robot", "UnknownKeywordError", "make_cpg", "make_raw", "robot_for"]
+__all__ = [
+    "FOOT_SPACE_IDS",
+    "ROBOTS",
+    "Robot",
+    "UnknownKeywordError",
+    "make_cpg",
+    "make_raw",
+    "robot_for",
+]
 
 # MujocoEnv arguments that each robot sets itself and a user cannot pass.
 _FIXED_MUJOCO_ARGS = ("model_path", "frame_skip", "observation_space")
@@ -51,11 +46,11 @@ class UnknownKeywordError(ValueError):
     """
 
 
-def _merge(defaults: dict[str, Any]) -> Callable[..., dict[str, Any]]:
-    def cpg_settings(**overrides: Any) -> dict[str, Any]:
-        return {**defaults, **overrides}
-
-    return cpg_settings
+@functools.cache
+def _load(parts: str) -> RobotParts:
+    module, _, name = parts.partition(":")
+    loaded: RobotParts = getattr(importlib.import_module(module), name)
+    return loaded
 
 
 @dataclass(frozen=True)
@@ -66,6 +61,12 @@ class Robot:
         name: the id's stem: ``cpg_env/<name>-v0`` and the twin ``cpg_env/<name>Raw-v0``.
         key: lower-case name of its configs (``configs/<key>_cpg.yaml``, ``<key>_raw.yaml``)
             and of its benchmark results.
+        parts: ``"module:NAME"`` of its :class:`~cpg_env.robots.task.RobotParts`, whose
+            fields (below) it shows as its own.
+        robot_kwargs: keywords the robot's class always gets (Swimmer5: ``n_joints=5``).
+        max_episode_steps: truncation of both ids.
+
+    From its parts:
         env_class: the robot's env, wrapped by :class:`~cpg_env.CPGAction`.
         raw_class: the raw twin (``env_class`` that also reports ``info["actuator_force"]``).
         task: the robot's formulas for a batch, which the native vector env runs
@@ -73,20 +74,13 @@ class Robot:
         cpg_settings: ``(**overrides) -> CPGAction keywords``, the robot's CPG defaults.
         open_loop: fixed CPG inputs (rad, Hz) of the open-loop baseline; its ``make_kwargs``
             go to ``gymnasium.make``.
-        robot_kwargs: keywords the robot's class always gets (Swimmer5: ``n_joints=5``).
         preset_keys: keywords of ``cpg_settings`` beyond CPGAction's (the Ant's ``gait``).
-        max_episode_steps: truncation of both ids.
     """
 
     name: str
     key: str
-    env_class: type[MujocoEnv]
-    raw_class: type[MujocoEnv]
-    task: type[RobotTask]
-    cpg_settings: Callable[..., dict[str, Any]]
-    open_loop: dict[str, Any]
+    parts: str
     robot_kwargs: dict[str, Any] = field(default_factory=dict)
-    preset_keys: tuple[str, ...] = ()
     max_episode_steps: int = 1000
 
     @property
@@ -97,8 +91,34 @@ class Robot:
     def raw_env_id(self) -> str:
         return f"cpg_env/{self.name}Raw-v0"
 
+    @property
+    def env_class(self) -> type[MujocoEnv]:
+        return _load(self.parts).env_class
+
+    @property
+    def raw_class(self) -> type[MujocoEnv]:
+        return _load(self.parts).raw_class
+
+    @property
+    def task(self) -> type[RobotTask]:
+        return _load(self.parts).task
+
+    @property
+    def cpg_settings(self) -> Callable[..., dict[str, Any]]:
+        return _load(self.parts).cpg_settings
+
+    @property
+    def open_loop(self) -> dict[str, Any]:
+        return _load(self.parts).open_loop
+
+    @property
+    def preset_keys(self) -> tuple[str, ...]:
+        return _load(self.parts).preset_keys
+
     def robot_keywords(self) -> tuple[str, ...]:
         """Keywords the robot's env takes: its classes' own, then MujocoEnv's (render_mode...)."""
+        from gymnasium.envs.mujoco import MujocoEnv
+
         names: list[str] = []
         refused = getattr(self.env_class, "refused_keywords", ())
         for cls in self.env_class.__mro__:
@@ -116,54 +136,26 @@ class Robot:
         return tuple(names)
 
     def cpg_keywords(self) -> tuple[str, ...]:
+        from cpg_env.wrappers import CPG_KWARGS
+
         return (*CPG_KWARGS, *self.preset_keys)
 
 
 ROBOTS: dict[str, Robot] = {
     robot.name: robot
     for robot in (
-        Robot(
-            "Swimmer",
-            "swimmer",
-            SwimmerEnv,
-            SwimmerRawEnv,
-            SwimmerTask,
-            _merge(SWIMMER_CPG),
-            SWIMMER_OPEN_LOOP,
-        ),
-        Robot(
-            "Swimmer5",
-            "swimmer5",
-            SwimmerNEnv,
-            SwimmerNRawEnv,
-            SwimmerTask,
-            _merge(SWIMMER5_CPG),
-            SWIMMER5_OPEN_LOOP,
-            robot_kwargs={"n_joints": 5},
-        ),
-        Robot(
-            "HalfCheetah",
-            "halfcheetah",
-            HalfCheetahEnv,
-            HalfCheetahRawEnv,
-            HalfCheetahTask,
-            _merge(HALF_CHEETAH_CPG),
-            HALF_CHEETAH_OPEN_LOOP,
-        ),
-        Robot(
-            "Ant", "ant", AntEnv, AntRawEnv, AntTask, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",)
-        ),
-        Robot(
-            "Go1",
-            "go1",
-            Go1Env,
-            Go1RawEnv,
-            Go1VectorTask,
-            go1_cpg,
-            GO1_OPEN_LOOP,
-            preset_keys=("gait",),
-        ),
+        Robot("Swimmer", "swimmer", "cpg_env.robots.swimmer:SWIMMER"),
+        Robot("Swimmer5", "swimmer5", "cpg_env.robots.swimmer:SWIMMER5", {"n_joints": 5}),
+        Robot("HalfCheetah", "halfcheetah", "cpg_env.robots.half_cheetah:HALF_CHEETAH"),
+        Robot("Ant", "ant", "cpg_env.robots.ant:ANT"),
+        Robot("Go1", "go1", "cpg_env.robots.go1:GO1"),
     )
+}
+
+# The foot-space CPG's ids (cpg_env.foot_space): entry point and episode length each; no raw
+# twin of their own, no native vector env.
+FOOT_SPACE_IDS: Mapping[str, tuple[str, int]] = {
+    "cpg_env/Go1Foot-v0": ("cpg_env.foot_space:make_go1_foot", 1000),
 }
 
 
@@ -210,6 +202,8 @@ def make_raw(robot: str, **kwargs: Any) -> MujocoEnv:
 def make_cpg(robot: str, **kwargs: Any) -> CPGAction:
     """The robot under CPG control. CPGAction's keywords (and the robot's preset keys, such as
     the Ant's ``gait``) configure the CPG; the robot's own keywords go to its env."""
+    from cpg_env.wrappers import CPGAction
+
     spec = _robot(robot)
     cpg_keys = spec.cpg_keywords()
     _check_keywords(spec, kwargs, (*spec.robot_keywords(), *cpg_keys), cpg=True)

@@ -19,10 +19,11 @@ from numpy.typing import NDArray
 from cpg_env.cpg import phase_shifts_for
 from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
-from cpg_env.robots.task import V5Settings, V5SettingsMixin, V5Task
+from cpg_env.robots.task import RobotParts, V5Settings, V5SettingsMixin, V5Task
 from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
+    "ANT",
     "ANT_CPG",
     "ANT_OPEN_LOOP",
     "CHANNELS",
@@ -205,3 +206,5 @@ ANT_OPEN_LOOP = {
     "frequency": 0.696,
     "offset": [0.453, 0.628, -0.187, -0.915, 0.317, -0.992, -0.343, 0.799],
 }
+
+ANT = RobotParts(AntEnv, AntRawEnv, AntTask, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",))

@@ -35,10 +35,11 @@ from numpy.typing import NDArray
 from cpg_env.cpg import phase_shifts_for
 from cpg_env.physics import PhysicsBackend
 from cpg_env.robots._mujoco import ServoForceInfoMixin
-from cpg_env.robots.task import RobotTask
+from cpg_env.robots.task import RobotParts, RobotTask
 from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
+    "GO1",
     "ACTION_SCALE",
     "CHANNELS",
     "COMMAND_RANGE",
@@ -668,3 +669,5 @@ GO1_OPEN_LOOP: dict[str, Any] = {
     "frequency": 2.697,
     "offset": _FRONT * 2 + _REAR * 2,
 }
+
+GO1 = RobotParts(Go1Env, Go1RawEnv, Go1VectorTask, go1_cpg, GO1_OPEN_LOOP, preset_keys=("gait",))

@@ -14,10 +14,11 @@ from numpy.typing import NDArray
 
 from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
-from cpg_env.robots.task import V5SettingsMixin, V5Task
+from cpg_env.robots.task import RobotParts, V5SettingsMixin, V5Task, with_defaults
 from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
+    "HALF_CHEETAH",
     "CHANNELS",
     "HALF_CHEETAH_CPG",
     "HALF_CHEETAH_OPEN_LOOP",
@@ -91,3 +92,11 @@ HALF_CHEETAH_OPEN_LOOP = {
     "phase_shift": [-1.718449, 1.743861, -2.072958, 0.485049, 0.22556],
     "offset": [0.171903, 0.260487, -0.390172, 0.124941, -0.086044, 0.114201],
 }
+
+HALF_CHEETAH = RobotParts(
+    HalfCheetahEnv,
+    HalfCheetahRawEnv,
+    HalfCheetahTask,
+    with_defaults(HALF_CHEETAH_CPG),
+    HALF_CHEETAH_OPEN_LOOP,
+)

@@ -19,10 +19,12 @@ from numpy.typing import NDArray
 
 from cpg_env.physics import FloatArray, PhysicsBackend
 from cpg_env.robots._mujoco import ActuatorForceInfoMixin, QuietModelMixin
-from cpg_env.robots.task import V5SettingsMixin, V5Task
+from cpg_env.robots.task import RobotParts, V5SettingsMixin, V5Task, with_defaults
 from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
+    "SWIMMER",
+    "SWIMMER5",
     "SWIMMER5_CPG",
     "SWIMMER5_OPEN_LOOP",
     "SWIMMER_CPG",
@@ -215,3 +217,10 @@ SWIMMER5_CPG = {**SWIMMER_CPG, "amplitude": {"low": 0.0, "high": 1.3}, "kd": 20.
 # over the evaluation episodes.
 SWIMMER_OPEN_LOOP = {"amplitude": 1.2, "frequency": 0.7, "phase_shift": 0.6, "offset": 0.0}
 SWIMMER5_OPEN_LOOP = {"amplitude": 1.0, "frequency": 0.7, "phase_shift": 1.4, "offset": 0.0}
+
+SWIMMER = RobotParts(
+    SwimmerEnv, SwimmerRawEnv, SwimmerTask, with_defaults(SWIMMER_CPG), SWIMMER_OPEN_LOOP
+)
+SWIMMER5 = RobotParts(
+    SwimmerNEnv, SwimmerNRawEnv, SwimmerTask, with_defaults(SWIMMER5_CPG), SWIMMER5_OPEN_LOOP
+)

@@ -1,4 +1,5 @@
-"""What a robot's task is to the native vector env: :class:`RobotTask`, its reward, termination,
+"""What a robot's module provides: its :class:`RobotParts`, which its registry row names, and its
+task, :class:`RobotTask` to the native vector env: :class:`RobotTask`, its reward, termination,
 observation and reset distribution written as array formulas over a batch of envs.
 
 Each robot's module defines its task beside its Gymnasium env (``SwimmerTask`` beside
@@ -10,6 +11,7 @@ env ``i`` of the vector env equals the single env (``tests/test_vector.py``).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,7 +21,7 @@ from numpy.typing import NDArray
 
 from cpg_env.physics import FloatArray, IntArray, PhysicsBackend
 
-__all__ = ["RobotTask", "V5Settings", "V5SettingsMixin", "V5Task"]
+__all__ = ["RobotParts", "RobotTask", "V5Settings", "V5SettingsMixin", "V5Task", "with_defaults"]
 
 
 class RobotTask:
@@ -136,3 +138,25 @@ class V5Task(RobotTask):
         qpos = self.init_qpos + rng.uniform(-self.noise, self.noise, size=self.nq)
         qvel = self.init_qvel + self.noise * rng.standard_normal(self.nv)
         return qpos, qvel
+
+
+@dataclass(frozen=True)
+class RobotParts:
+    """What a robot's module gives the registry (:class:`cpg_env.robots.Robot` shows these
+    fields as its own; see there for their meaning)."""
+
+    env_class: type[MujocoEnv]
+    raw_class: type[MujocoEnv]
+    task: type[RobotTask]
+    cpg_settings: Callable[..., dict[str, Any]]
+    open_loop: dict[str, Any]
+    preset_keys: tuple[str, ...] = ()
+
+
+def with_defaults(defaults: Mapping[str, Any]) -> Callable[..., dict[str, Any]]:
+    """``cpg_settings`` of a robot without presets: ``defaults`` updated by the overrides."""
+
+    def cpg_settings(**overrides: Any) -> dict[str, Any]:
+        return {**defaults, **overrides}
+
+    return cpg_settings
