@@ -4,11 +4,13 @@
 twin's id a :class:`RawVectorEnv`): one :class:`~cpg_env.BatchCPG` computes the commands of
 every physics step of every env in one call, a :class:`PhysicsBackend` runs the physics of all
 envs on a thread pool, and observations, rewards, terminations and info come from array
-formulas over the batch (:class:`RobotTask`). Env ``i`` is the single env of the same id and
-keywords seeded with ``seed + i``, step for step and bit for bit in its physics.
+formulas over the batch (the robot's :class:`~cpg_env.robots.task.RobotTask`, in its robot's
+module, named by its registry row). Env ``i`` is the single env of the same id and keywords
+seeded with ``seed + i``, step for step and bit for bit in its physics.
 
-The physics is :mod:`cpg_env.physics`; the robots' formulas are their tasks
-(:class:`RobotTask`), each in its robot's module.
+This module holds the VectorEnv mechanics only (seeding, autoreset, reset masks, the time
+limit, info masks): the physics is :mod:`cpg_env.physics`, the map from actions to commands
+:mod:`cpg_env.action_map`, the formulas the robots' tasks.
 """
 
 from __future__ import annotations
@@ -43,7 +45,6 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------------- vector envs
 def _masked(info: dict[str, Any], mask: NDArray[np.bool_]) -> dict[str, Any]:
     """Gymnasium's vector info layout: each key with its ``_key`` mask of the envs it has."""
     out: dict[str, Any] = {}
