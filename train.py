@@ -24,9 +24,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.config import ConfigError, apply_overrides, load_config, load_run_config, validate
+from agents.backends import RunOptions, backend_of
+from agents.config import apply_overrides, load_config, validate
+from agents.errors import ConfigError, RunError
 from agents.progress import DEFAULT_EVERY_S
-from agents.rllib_backend import RunError
+from agents.protocols import RunSummary
+from agents.rundir import load_run_config
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -140,7 +143,7 @@ def check_backend(config: dict[str, Any], args: argparse.Namespace) -> None:
             )
 
 
-def summary_line(summary: dict[str, Any]) -> str:
+def summary_line(summary: RunSummary) -> str:
     """The last line a run prints, with why the step count differs from the one asked for."""
     steps, asked = summary["timesteps"], summary["requested_timesteps"]
     count = f"{steps} steps"
@@ -178,47 +181,30 @@ def start_config(args: argparse.Namespace) -> dict[str, Any]:
     return config
 
 
-def start(args: argparse.Namespace) -> dict[str, Any]:
+def options(args: argparse.Namespace) -> RunOptions:
+    """The command-line options of a training session, as every backend takes them."""
+    return RunOptions(
+        progress_bar=not args.no_progress,
+        progress_every_s=args.progress_every,
+        total_timesteps=args.total_timesteps,
+        torch_threads=args.torch_threads,
+        trust_pickle=args.trust_pickle,
+        ray_address=args.ray_address,
+        overrides=fanout(args),
+    )
+
+
+def start(args: argparse.Namespace) -> RunSummary:
     config = start_config(args)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or Path("runs") / f"{args.config.stem}__s{config['seed']}__{stamp}"
-    if config["backend"] == "rllib":
-        from agents import rllib_backend
-
-        return rllib_backend.start_run(
-            config, run_dir, ray_address=args.ray_address, progress_bar=not args.no_progress
-        )
-    from agents.training import start_run
-
-    return start_run(
-        config, run_dir, progress_bar=not args.no_progress, progress_every_s=args.progress_every
-    )
+    return backend_of(config).start(config, run_dir, options(args))
 
 
-def resume(args: argparse.Namespace) -> dict[str, Any]:
+def resume(args: argparse.Namespace) -> RunSummary:
     config = load_run_config(args.resume)  # a damaged run directory answers before torch loads
     check_backend(config, args)
-    if config["backend"] == "rllib":
-        from agents import rllib_backend
-
-        return rllib_backend.resume_run(
-            args.resume,
-            total_timesteps=args.total_timesteps,
-            overrides=fanout(args),
-            torch_threads=args.torch_threads,
-            ray_address=args.ray_address,
-            progress_bar=not args.no_progress,
-        )
-    from agents.training import resume_run
-
-    return resume_run(
-        args.resume,
-        total_timesteps=args.total_timesteps,
-        torch_threads=args.torch_threads,
-        progress_bar=not args.no_progress,
-        progress_every_s=args.progress_every,
-        trust_pickle=args.trust_pickle,
-    )
+    return backend_of(config).resume(args.resume, options(args))
 
 
 def main(argv: list[str] | None = None) -> int:

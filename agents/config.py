@@ -19,19 +19,17 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
+from agents.errors import ConfigError, as_number
+
 __all__ = [
     "ConfigError",
     "apply_overrides",
     "default_config",
     "load_config",
-    "load_run_config",
     "read_mapping",
+    "registry_id",
     "validate",
 ]
-
-
-class ConfigError(ValueError):
-    """A config that cannot be used; the message says what and where."""
 
 
 def default_config() -> dict[str, Any]:
@@ -60,6 +58,10 @@ def default_config() -> dict[str, Any]:
     }
 
 
+# Evaluation episodes reset with seeds from this (plus the run's seed, and k for episode k),
+# apart from the seeds training draws: the periodic evaluation of both backends, the
+# benchmarks' fresh evaluations.
+EVAL_SEED = 10_000
 MAX_ENVS = 4096  # a bound on n_envs: a Go1 env holds about 1 MB, and each needs its own state
 MAX_SEED = 2**32 - 1
 
@@ -100,6 +102,16 @@ CHOICES = {
 }
 
 
+def registry_id(env_id: str) -> str:
+    """``env_id`` without its module prefix: the id in Gymnasium's registry.
+
+    Example:
+        >>> registry_id("cpg_env:cpg_env/Swimmer-v0"), registry_id("cpg_env/Swimmer-v0")
+        ('cpg_env/Swimmer-v0', 'cpg_env/Swimmer-v0')
+    """
+    return env_id.split(":", 1)[-1]
+
+
 def read_mapping(path: str | Path, what: str = "config") -> dict[str, Any]:
     """The YAML mapping in ``path``; a missing, unreadable, empty or non-mapping file is a
     :class:`ConfigError` that names the file."""
@@ -128,21 +140,6 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, An
     config = merge(default_config(), read_mapping(path))
     apply_overrides(config, overrides)
     return validate(config)
-
-
-def load_run_config(run_dir: str | Path) -> dict[str, Any]:
-    """The resolved config a run directory was trained with (its ``config.yaml``), validated."""
-    path = Path(run_dir) / "config.yaml"
-    if not path.is_file():
-        raise ConfigError(f"not a run directory (no config.yaml): {run_dir}")
-    data = read_mapping(path, "run config")
-    if not data:
-        raise ConfigError(f"{path} is empty; expected the run's resolved config")
-    data.pop("versions", None)
-    try:
-        return validate(merge(default_config(), data))
-    except ConfigError as err:
-        raise ConfigError(f"{path}: {err}") from None
 
 
 def _deep_update(target: dict[str, Any], data: dict[str, Any]) -> None:
@@ -241,20 +238,7 @@ def _remove(config: dict[str, Any], item: str) -> None:
     del node[parts[-1]]
 
 
-def _number(name: str, value: Any, kind: type) -> float | int:
-    # PyYAML reads 3e-4 (no dot) as a string; accept numeric strings for numbers.
-    if isinstance(value, str):
-        try:
-            value = float(value)
-        except ValueError:
-            raise ConfigError(f"{name} must be a number, got {value!r}") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{name} must be a number, got {value!r}")
-    if kind is int:
-        if float(value) != int(value):
-            raise ConfigError(f"{name} must be an integer, got {value!r}")
-        return int(value)
-    return float(value)
+_number = as_number
 
 
 def validate(config: dict[str, Any]) -> dict[str, Any]:
@@ -424,7 +408,7 @@ def _check_rllib(config: dict[str, Any]) -> None:
 
     if config["backend"] != "rllib" and (not config["rllib"] or find_spec("ray") is None):
         return
-    from agents.rllib_backend import check_rllib, require_ray
+    from agents.rllib.schema import check_rllib, require_ray
 
     require_ray()
     if config["backend"] == "rllib" and config["ppo"] and not config["rllib"]:

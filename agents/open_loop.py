@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 import cpg_env
-from agents.config import ConfigError
+from agents.errors import ConfigError
 
 __all__ = ["OpenLoopAgent", "open_loop_agent"]
 

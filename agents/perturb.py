@@ -19,7 +19,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from agents.config import ConfigError
+from agents.errors import ConfigError
 
 __all__ = [
     "PERTURBATIONS",

@@ -6,6 +6,8 @@ file's size and sha256, the step count, the format version): written under a tem
 and renamed into place, so that a complete snapshot is only ever replaced by another complete
 one. Other files (``config.yaml``, ``eval/evaluations.npz``) are replaced atomically. One
 process at a time writes a run directory: :class:`RunLock`. Nothing here unpickles anything.
+Both backends write and read ``config.yaml`` (the resolved config with the package versions)
+and check that a new run directory is fresh here.
 """
 
 from __future__ import annotations
@@ -16,27 +18,37 @@ import fcntl
 import hashlib
 import json
 import os
+import platform
 import shutil
 import time
 from collections.abc import Iterator
+from importlib import metadata
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from agents.config import ConfigError
+import yaml
+
+from agents.config import default_config, merge, read_mapping, validate
+from agents.errors import ConfigError, SnapshotError
 
 __all__ = [
+    "CONFIG",
     "FORMAT_VERSION",
     "MANIFEST",
     "RunLock",
     "Snapshot",
     "SnapshotError",
     "atomic_write",
+    "check_fresh",
     "checkpoint_dir",
     "find_snapshot",
     "has_model",
+    "load_run_config",
     "read_snapshot",
     "remove_leftovers",
     "snapshots",
+    "versions",
+    "write_config",
     "write_snapshot",
 ]
 
@@ -46,10 +58,8 @@ MANIFEST = "manifest.json"
 MODEL, BEST, CHECKPOINTS, LOCK = "model", "best_model", "checkpoints", ".lock"
 TMP, ASIDE = ".tmp-", ".old-"  # name parts of snapshots being written and being replaced
 LEGACY = ("model.zip", "vecnormalize.pkl")  # the pickle format, before snapshots
-
-
-class SnapshotError(ConfigError):
-    """A snapshot that is missing, incomplete or damaged; the message names the file."""
+CONFIG = "config.yaml"  # the resolved config the run trains with, and the package versions
+PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy", "ray")
 
 
 class Snapshot(NamedTuple):
@@ -87,6 +97,46 @@ def atomic_write(path: str | Path, data: bytes | str) -> None:
         tmp.unlink(missing_ok=True)
         raise
     _fsync_dir(path.parent)
+
+
+def versions() -> dict[str, str]:
+    """Python and package versions, recorded in every run directory."""
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def write_config(config: dict[str, Any], run_dir: str | Path) -> None:
+    """``run_dir/config.yaml``: ``config`` with the package versions, replaced atomically."""
+    record = {**config, "versions": versions()}
+    atomic_write(Path(run_dir) / CONFIG, yaml.safe_dump(record, sort_keys=False))
+
+
+def load_run_config(run_dir: str | Path) -> dict[str, Any]:
+    """The resolved config a run directory was trained with (its ``config.yaml``), validated."""
+    path = Path(run_dir) / CONFIG
+    if not path.is_file():
+        raise ConfigError(f"not a run directory (no {CONFIG}): {run_dir}")
+    data = read_mapping(path, "run config")
+    if not data:
+        raise ConfigError(f"{path} is empty; expected the run's resolved config")
+    data.pop("versions", None)
+    try:
+        return validate(merge(default_config(), data))
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+
+
+def check_fresh(run_dir: str | Path) -> None:
+    """ConfigError unless ``run_dir`` is missing or empty (but for a lock file): a new run
+    never writes over another."""
+    run_dir = Path(run_dir)
+    if run_dir.exists() and any(p.name != LOCK for p in run_dir.iterdir()):
+        raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
 
 
 def _sha256(data: bytes) -> str:

@@ -153,7 +153,7 @@ def pin(out: Path, robot: str, source: str, target: str) -> None:
     config the results were trained with (their hash), so nothing is pinned to a config it did
     not run; nothing is moved if anything is refused.
     """
-    from agents.config import load_run_config
+    from agents.rundir import load_run_config
 
     if source == target or variant_spec(robot, source)[0] != variant_spec(robot, target)[0]:
         raise SystemExit(
@@ -240,8 +240,7 @@ def _fresh_run_dir(run_dir: Path, sha: str) -> None:
     whose first segment was interrupted before it saved a model."""
     if not run_dir.is_dir() or not any(run_dir.iterdir()):
         return
-    from agents.config import load_run_config
-    from agents.rundir import has_model
+    from agents.rundir import has_model, load_run_config
 
     config_file = run_dir / "config.yaml"
     interrupted = not has_model(run_dir)
@@ -252,10 +251,10 @@ def _fresh_run_dir(run_dir: Path, sha: str) -> None:
 def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Path,
             episodes: int) -> None:  # fmt: skip
     """Train one (robot, variant, seed) through all checkpoints, evaluating at each."""
-    from agents.build import load_agent
-    from agents.evaluate import evaluate
+    from agents.backends import load_agent
+    from agents.episodes import evaluate
     from agents.rundir import has_model
-    from agents.training import train
+    from agents.sb3.training import train
 
     arm, overrides = variant_spec(robot, variant)
     config = variant_config(robot, variant, seed, checkpoints[-1])
@@ -296,10 +295,9 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
 
 def write_final(run_dir: Path, out: Path, episodes: int, sha: str | None = None) -> None:
     """Evaluate a run's final model once more, keeping every number (smoothness, energy)."""
-    from agents.build import load_agent
-    from agents.config import load_run_config
-    from agents.evaluate import evaluate
-    from agents.rundir import has_model
+    from agents.backends import load_agent
+    from agents.episodes import evaluate
+    from agents.rundir import has_model, load_run_config
 
     path = out / "final" / f"{run_dir.name}.json"
     if not has_model(run_dir):
@@ -353,7 +351,7 @@ def sync_tuning_log(out: Path) -> None:
 
 
 def run_open_loop(robot: str, out: Path, episodes: int) -> None:
-    from agents.evaluate import evaluate
+    from agents.episodes import evaluate
     from agents.open_loop import open_loop_agent
 
     path = results_path(out, robot, "open_loop")

@@ -109,7 +109,8 @@ def rllib_throughput(runners: int, envs: int, iterations: int) -> dict[str, Any]
     import ray
 
     from agents.config import apply_overrides, load_config
-    from agents.rllib_backend import connect, ppo_config
+    from agents.rllib.cluster import connect
+    from agents.rllib.schema import ppo_config
 
     config = load_config(CONFIG)
     apply_overrides(config, [f"rllib.num_env_runners={runners}",
@@ -197,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=8, help="timed, after a warm-up")
     parser.add_argument("--repeats", type=int, default=2, help="throughput repeats")
     args = parser.parse_args(argv)
-    from agents.rllib_backend import in_loopback_namespace
+    from agents.rllib.cluster import in_loopback_namespace
 
     if not in_loopback_namespace():
         hint = "run inside unshare -n sh -c 'ip link set lo up; ...'"

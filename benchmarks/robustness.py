@@ -7,7 +7,7 @@ each perturbation of :mod:`agents.perturb`, at the sizes of :data:`SWEEP`.
 
 An arm is a trained run, the open-loop CPG of an id (its preset; ``cpg_env/Go1Foot-v0`` its
 ``GO1_FOOT_OPEN_LOOP`` trot), or the zero action of an id (the raw Go1 stands at home). Each
-(arm, perturbation, value) is one ``agents.evaluate.evaluate`` call (same episodes and seeds
+(arm, perturbation, value) is one ``agents.episodes.evaluate`` call (same episodes and seeds
 for every point), written as ``<out>/<arm>__<name>=<value>.json``; the unperturbed point is
 ``<arm>__nominal.json`` and stands for every perturbation's nominal value. A point whose JSON
 exists is read, not run again (delete it to rerun). The figure: fall rate against perturbation
@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import cpg_env  # noqa: E402
-from agents.evaluate import evaluate  # noqa: E402
+from agents.episodes import evaluate  # noqa: E402
 from agents.open_loop import OpenLoopAgent, open_loop_agent  # noqa: E402
 from agents.perturb import PERTURBATIONS, Perturbation  # noqa: E402
 
@@ -94,8 +94,8 @@ def _zero_action(env_id: str) -> Any:
 def arms(args: argparse.Namespace) -> list[Arm]:
     out = []
     for run_dir in args.run_dirs:
-        from agents.build import load_agent
-        from agents.config import load_run_config
+        from agents.backends import load_agent
+        from agents.rundir import load_run_config
 
         env_id = load_run_config(run_dir)["env_id"]
         out.append(Arm(f"run_{run_dir.name}", f"{_stem(env_id)} ({run_dir.name})", False,

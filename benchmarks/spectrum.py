@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents import metrics  # noqa: E402
-from agents.build import load_agent  # noqa: E402
-from agents.evaluate import SM_SPLIT_HZ, force_limits, run_episode  # noqa: E402
+from agents.backends import load_agent  # noqa: E402
+from agents.episodes import SM_SPLIT_HZ, force_limits, run_episode  # noqa: E402
 from agents.rundir import has_model  # noqa: E402
 from benchmarks.learning import EVAL_SEED, ROBOT_KEYS  # noqa: E402
 

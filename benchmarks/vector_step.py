@@ -96,8 +96,9 @@ def breakdown(env_id: str, n: int, steps: int) -> dict[str, float]:
 
 def ppo(config_path: str, steps: int, overrides: list[str]) -> dict[str, float]:
     """PPO training steps/s with ``vec_env: dummy`` and ``batched``: best of two alternations."""
-    from agents.build import make_model, make_training_env
     from agents.config import apply_overrides, load_config
+    from agents.sb3.envs import make_training_env
+    from agents.sb3.model import make_model
 
     out = {"dummy": 0.0, "batched": 0.0}
     for _ in range(2):

@@ -221,7 +221,7 @@ def test_resume_continues_the_same_run(tmp_path):
 
 
 def log_std(run_dir: Path) -> np.ndarray:
-    from agents.build import load_agent
+    from agents.backends import load_agent
 
     return load_agent(run_dir).model.policy.log_std.detach().numpy()
 
@@ -251,9 +251,11 @@ def test_without_a_schedule_the_log_std_is_learned(tmp_path):
 
 @pytest.mark.slow
 def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
-    from agents import checkpoint
-    from agents.build import load_agent, make_model, make_training_env
+    from agents.backends import load_agent
     from agents.config import apply_overrides, load_config
+    from agents.sb3 import checkpoint
+    from agents.sb3.envs import make_training_env
+    from agents.sb3.model import make_model
 
     config = load_config(ROOT / "configs" / "swimmer_cpg.yaml")
     apply_overrides(config, ["ppo.n_steps=64", "ppo.batch_size=64", "n_envs=2"])

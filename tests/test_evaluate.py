@@ -76,7 +76,7 @@ def test_saturated_fraction_counts_forces_at_their_limits():
 def test_an_episode_reports_the_share_of_forces_at_the_motor_limits(env_id, action, share):
     import gymnasium as gym
 
-    from agents.evaluate import force_limits, run_episode
+    from agents.episodes import force_limits, run_episode
 
     class Constant:
         def act(self, obs, deterministic=True):
@@ -92,7 +92,7 @@ def test_an_episode_reports_the_share_of_forces_at_the_motor_limits(env_id, acti
 def test_position_servos_are_limited_by_their_force_range():
     import gymnasium as gym
 
-    from agents.evaluate import force_limits
+    from agents.episodes import force_limits
 
     env = gym.make("cpg_env/Swimmer-v0")
     model = env.unwrapped.model
@@ -144,7 +144,7 @@ def test_bad_signals_are_refused_with_what_was_expected(call, message):
 @pytest.mark.parametrize("env_id", ["cpg_env/Swimmer-v0", "cpg_env/HalfCheetahRaw-v0"])
 def test_videos_use_the_tracking_camera_unless_told_otherwise(env_id):
     from agents.config import ConfigError
-    from agents.evaluate import render_kwargs
+    from agents.episodes import render_kwargs
 
     assert render_kwargs(env_id, {}, None) == {"render_mode": "rgb_array", "camera_name": "track"}
     # a camera the config chose itself is kept
@@ -172,7 +172,7 @@ class _TurnOver:
 def test_an_episode_counts_as_flipped_once_the_torso_is_upside_down(at, flipped):
     import gymnasium as gym
 
-    from agents.evaluate import run_episode, summarise
+    from agents.episodes import run_episode, summarise
 
     env = gym.make("cpg_env/HalfCheetahRaw-v0", max_episode_steps=40)
     result = run_episode(env, _TurnOver(env, at), seed=0, deterministic=True)
@@ -198,7 +198,7 @@ def test_a_commanded_robot_reports_its_tracking_errors_and_falls():
     import gymnasium as gym
 
     import cpg_env  # noqa: F401
-    from agents.evaluate import run_episode, summarise
+    from agents.episodes import run_episode, summarise
 
     # Standing still at home under a fixed command of 0.5 m/s forward: the planar error is the
     # command itself and the path walked is next to nothing, computed here step by step.
@@ -219,7 +219,7 @@ def test_a_commanded_robot_reports_its_tracking_errors_and_falls():
 
 
 def test_a_robot_without_a_command_reports_no_tracking_error():
-    from agents.evaluate import summarise
+    from agents.episodes import summarise
 
     episode = {"return": 1.0, "length": 1, "forward_speed": 0.0, "flipped": False, "fell": False}
     episode.update({key: 0.0 for key in ("command_change", "command_jerk", "max_command_jump")})

@@ -100,7 +100,7 @@ def check_run_directory(run_dir: Path) -> int:
     """No half-written file: every snapshot complete (by its manifest) or a leftover that
     the next writer removes; the logs readable. Returns the newest snapshot's step count."""
     from agents.rundir import SnapshotError, find_snapshot, read_snapshot
-    from agents.training import read_evaluations
+    from agents.sb3.training import read_evaluations
 
     assert yaml.safe_load((run_dir / "config.yaml").read_text())["env_id"]
     for place in [run_dir / "model", run_dir / "best_model", *checkpoints(run_dir)]:
@@ -408,9 +408,10 @@ def test_a_crafted_weights_file_is_refused(trained_quick, tmp_path):
 @pytest.fixture
 def trained_quick(tmp_path) -> Path:
     """A run directory written in process from an untrained model (no training run)."""
-    from agents import checkpoint
-    from agents.build import make_model, make_training_env
     from agents.config import load_config
+    from agents.sb3 import checkpoint
+    from agents.sb3.envs import make_training_env
+    from agents.sb3.model import make_model
 
     config = load_config(CONFIG, ["ppo.n_steps=64", "ppo.batch_size=64", "n_envs=2"])
     run_dir = tmp_path / "quick"
@@ -425,10 +426,11 @@ def trained_quick(tmp_path) -> Path:
 def test_a_diverged_update_stops_the_run_and_keeps_the_last_good_model(trained_quick):
     import torch
 
-    from agents import checkpoint
-    from agents.build import make_model, make_training_env
-    from agents.config import load_run_config
-    from agents.training import RunKeeper, boundary_of, finite_parameters
+    from agents.rundir import load_run_config
+    from agents.sb3 import checkpoint
+    from agents.sb3.envs import make_training_env
+    from agents.sb3.model import make_model
+    from agents.sb3.training import RunKeeper, boundary_of, finite_parameters
 
     config = load_run_config(trained_quick)
     venv = make_training_env(config)

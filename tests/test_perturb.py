@@ -325,7 +325,7 @@ def test_the_foot_space_id_reports_the_joint_power_that_evaluate_needs():
     *_, info = env.step(env.action_space.sample())
     assert info["actuator_velocity"].shape == info["actuator_force"].shape == (10, 12)
     np.testing.assert_array_equal(info["actuator_velocity"][-1], data.actuator_velocity)
-    from agents.evaluate import run_episode
+    from agents.episodes import run_episode
     from agents.open_loop import OpenLoopAgent
 
     agent = OpenLoopAgent("cpg_env/Go1Foot-v0", {}, np.zeros(8, dtype=np.float32))

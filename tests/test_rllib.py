@@ -28,7 +28,7 @@ import yaml
 pytest.importorskip("ray.rllib", reason="Ray RLlib is not installed (pip install -e '.[rllib]')")
 pytestmark = [pytest.mark.rllib, pytest.mark.slow]
 
-from agents.rllib_backend import in_loopback_namespace  # noqa: E402
+from agents.rllib.cluster import in_loopback_namespace  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
@@ -147,7 +147,7 @@ def test_evaluate_an_rllib_run_like_an_sb3_run(cluster_run, tmp_path):
 def test_reloaded_agent_normalises_observations_as_in_training(cluster_run):
     import torch
 
-    from agents.build import load_agent
+    from agents.backends import load_agent
 
     run_dir = cluster_run[0]
     agent = load_agent(run_dir)
@@ -174,8 +174,8 @@ def test_reloaded_agent_normalises_observations_as_in_training(cluster_run):
 
 
 def test_a_crash_while_saving_leaves_the_last_complete_checkpoint(cluster_run, tmp_path):
-    from agents.build import load_agent
-    from agents.rllib_backend import complete_checkpoint
+    from agents.backends import load_agent
+    from agents.rllib.checkpoints import complete_checkpoint
 
     run_dir = tmp_path / "crashed"
     shutil.copytree(cluster_run[0], run_dir)

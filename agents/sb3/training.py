@@ -9,17 +9,14 @@ weights, the optimizer, the VecNormalize statistics and the step counter of one 
 
 from __future__ import annotations
 
-import platform
 import signal
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 import torch
-import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
@@ -27,29 +24,21 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
-from agents import checkpoint, rundir
-from agents.build import make_eval_env, make_model, make_training_env
-from agents.config import ConfigError, load_run_config
+from agents import rundir
+from agents.config import EVAL_SEED
+from agents.errors import ConfigError, SnapshotError
 from agents.interrupt import StopRequest, deferred_signals
 from agents.progress import DEFAULT_EVERY_S, ProgressLines, progress_mode
-from agents.rundir import Snapshot, SnapshotError
+from agents.protocols import RunSummary
+from agents.rundir import Snapshot, load_run_config, write_config
+from agents.sb3 import checkpoint
+from agents.sb3.envs import make_eval_env, make_training_env
+from agents.sb3.model import make_model
 from agents.threads import set_torch_threads
 
-__all__ = ["resume_run", "start_run", "train", "versions"]
+__all__ = ["resume_run", "start_run", "train"]
 
-PACKAGES = ("cpg-env", "gymnasium", "mujoco", "stable-baselines3", "torch", "numpy", "ray")
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-def versions() -> dict[str, str]:
-    """Python and package versions, recorded in every run directory."""
-    found = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            found[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            found[name] = "not installed"
-    return found
 
 
 def scheduled_log_std(schedule: dict[str, Any], timesteps: int) -> float:
@@ -219,7 +208,7 @@ class GridEval(EvalCallback):
 
     def __init__(self, config: dict[str, Any], run_dir: Path, keeper: RunKeeper) -> None:
         super().__init__(
-            make_eval_env(config, seed=config["seed"] + 10_000),
+            make_eval_env(config, seed=config["seed"] + EVAL_SEED),
             n_eval_episodes=config["eval"]["episodes"],
             eval_freq=1,  # gated by _on_step
             log_path=str(run_dir / "eval"),
@@ -362,7 +351,7 @@ def start_run(
     *,
     progress_bar: bool = True,
     progress_every_s: float = DEFAULT_EVERY_S,
-) -> dict[str, Any]:
+) -> RunSummary:
     """Train a fresh PPO agent on ``config`` into the new (or empty) ``run_dir``.
 
     Writes ``config`` with the package versions to ``run_dir/config.yaml`` first. Returns the
@@ -372,21 +361,16 @@ def start_run(
     elsewhere (agents.progress). The run directory is locked meanwhile (agents.rundir).
     """
     run_dir = Path(run_dir)
-    _check_empty(run_dir)
+    rundir.check_fresh(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     with rundir.locked(run_dir):
-        _check_empty(run_dir)
-        _write_config(config, run_dir)
+        rundir.check_fresh(run_dir)
+        write_config(config, run_dir)
         set_torch_threads(config["torch_threads"])
         set_random_seed(config["seed"])
         venv = make_training_env(config, monitor_dir=run_dir / "monitor")
         model = make_model(config, venv)
         return _learn(model, config, run_dir, ([], [], []), None, (progress_bar, progress_every_s))
-
-
-def _check_empty(run_dir: Path) -> None:
-    if run_dir.exists() and any(p.name != rundir.LOCK for p in run_dir.iterdir()):
-        raise ConfigError(f"run directory exists and is not empty: {run_dir} (use --resume)")
 
 
 def resume_run(
@@ -397,7 +381,7 @@ def resume_run(
     progress_bar: bool = True,
     progress_every_s: float = DEFAULT_EVERY_S,
     trust_pickle: bool = False,
-) -> dict[str, Any]:
+) -> RunSummary:
     """Continue the run in ``run_dir`` up to ``total_timesteps`` (default: its config's).
 
     Continues from the newest complete snapshot (``model/``, or the latest checkpoint if
@@ -417,7 +401,7 @@ def resume_run(
     progress = (progress_bar, progress_every_s)
     with rundir.locked(run_dir):
         snapshot = _resume_source(run_dir, trust_pickle)
-        _write_config(config, run_dir)
+        write_config(config, run_dir)
         set_torch_threads(config["torch_threads"])
         set_random_seed(config["seed"])
         monitor = run_dir / "monitor"
@@ -468,7 +452,7 @@ def _best_score(run_dir: Path) -> float | None:
 
 def _resume_pickled(
     run_dir: Path, config: dict[str, Any], progress: tuple[bool, float]
-) -> dict[str, Any]:
+) -> RunSummary:
     """Continue a run of an older cpg-env from its pickles (trusted); saved as snapshots."""
     stats = run_dir / "vecnormalize.pkl" if config["normalize"] else None
     if stats is not None and not stats.is_file():
@@ -486,7 +470,7 @@ def train(
     resume: bool = False,
     total_timesteps: int | None = None,
     progress_bar: bool = True,
-) -> dict[str, Any]:
+) -> RunSummary:
     """:func:`start_run` with ``config``, or with ``resume`` :func:`resume_run` (``config``
     is then read from the run directory and must be ``None``)."""
     if resume:
@@ -500,11 +484,6 @@ def train(
     return start_run(config, run_dir, progress_bar=progress_bar)
 
 
-def _write_config(config: dict[str, Any], run_dir: Path) -> None:
-    record = {**config, "versions": versions()}
-    rundir.atomic_write(run_dir / "config.yaml", yaml.safe_dump(record, sort_keys=False))
-
-
 def _learn(
     model: PPO,
     config: dict[str, Any],
@@ -512,7 +491,7 @@ def _learn(
     log: tuple[list[Any], ...],
     best: float | None,
     progress: tuple[bool, float],
-) -> dict[str, Any]:
+) -> RunSummary:
     """Learn up to the config's ``total_timesteps``, save, and sum up (the shared step)."""
     keeper = RunKeeper(config, run_dir, boundary_of(model))
     evaluation = GridEval(config, run_dir, keeper)

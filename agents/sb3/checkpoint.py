@@ -4,7 +4,7 @@ A snapshot holds ``policy.pt`` and ``optimizer.pt`` (``torch.save`` of the state
 back with ``torch.load(..., weights_only=True)``, which refuses anything but tensors and plain
 containers), ``vecnormalize.npz`` (the observation and return statistics and the per-env
 return accumulators; read with ``allow_pickle=False``) and ``state.json`` (the step and update
-counters). Loading rebuilds PPO from the run's config (:func:`agents.build.make_model`) and
+counters). Loading rebuilds PPO from the run's config (:func:`agents.sb3.model.make_model`) and
 loads these into it.
 """
 

@@ -1,0 +1,257 @@
+"""The one evaluation loop: seeded episodes of an agent (agents.protocols.Policy) in its env,
+each with its return, length, speed and the smoothness and energy numbers of agents.metrics
+computed on the actuator forces applied at each physics step; means over episodes. Used by
+``python -m agents.evaluate``, by the RLlib backend's periodic evaluation and by the
+benchmarks. Renders an episode's frames (video) and plots its traces (agents.plots) on request.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import cpg_env  # noqa: F401  registers the ids that agents name
+from agents import metrics, perturb
+from agents.config import registry_id
+from agents.errors import ConfigError
+from agents.plots import plot_episode
+from agents.protocols import Policy
+
+__all__ = ["evaluate", "force_limits", "render_kwargs", "run_episode", "summarise"]
+
+TRACK_CAMERA = "track"  # the robots' camera that follows the torso (mode trackcom)
+EPISODE_KEYS = (
+    "command_change",
+    "command_jerk",
+    "max_command_jump",
+    "smoothness_sm",
+    "smoothness_sm_above_10hz",
+    "saturated_fraction",
+    "cost_of_transport",
+)
+SM_SPLIT_HZ = 10.0  # above every gait frequency the robots use (the JSON key names it)
+# Of robots that follow a velocity command (the Go1): |commanded - actual| per env step,
+# averaged over the episode, planar velocity in m/s and yaw rate in rad/s.
+TRACKING_KEYS = ("tracking_error_lin_vel", "tracking_error_ang_vel")
+
+
+def robot_model(env: gym.Env) -> mujoco.MjModel:
+    """The MuJoCo model of the robot under ``env``'s wrappers."""
+    robot: Any = env.unwrapped
+    return robot.model
+
+
+def channel_actuators(env: gym.Env) -> np.ndarray:
+    """Actuator indices in channel order (the CPG's), or in actuator order for a raw robot."""
+    try:
+        return np.asarray(env.get_wrapper_attr("actuators"))
+    except AttributeError:
+        robot: Any = env.unwrapped
+        return np.arange(robot.model.nu)
+
+
+class Recorder:
+    """Rendered frames of the first ``limit`` env steps, with a progress bar on stderr."""
+
+    def __init__(self, limit: int) -> None:
+        from tqdm import tqdm
+
+        self.limit = limit
+        self.frames: list[Any] = []  # RGB arrays, as imageio's stubs type them
+        self.bar = tqdm(total=limit, desc="rendering video", unit="frame")
+
+    def add(self, env: gym.Env) -> None:
+        if len(self.frames) < self.limit:
+            self.frames.append(env.render())
+            self.bar.update()
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def force_limits(model: mujoco.MjModel) -> np.ndarray:
+    """Each actuator's largest |force|: its force range if limited, else its gain times its
+    control range (a raw motor's), else ``inf``."""
+    limits = np.full(model.nu, np.inf)
+    for i in range(model.nu):
+        if model.actuator_forcelimited[i]:
+            limits[i] = np.abs(model.actuator_forcerange[i]).max()
+        elif model.actuator_ctrllimited[i] and model.actuator_biastype[i] == 0:
+            gain = abs(model.actuator_gainprm[i, 0])
+            limits[i] = gain * np.abs(model.actuator_ctrlrange[i]).max()
+    return limits
+
+
+def run_episode(
+    env: gym.Env,
+    agent: Policy,
+    seed: int,
+    deterministic: bool,
+    recorder: Recorder | None = None,
+) -> dict[str, Any]:
+    """One episode; returns its numbers and, for plots, its command and joint traces."""
+    obs, info = env.reset(seed=seed)
+    robot: Any = env.unwrapped
+    model, data = robot.model, robot.data
+    joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
+    commanded = "command" in info  # a velocity-command task: it walks any way in the plane
+    position = data.qpos[:2].copy()  # every robot's free or slide joints lead with x (and y)
+    start_x, path = float(info.get("x_position", position[0])), 0.0
+    total, length, speeds, forces, velocities, targets, angles = 0.0, 0, [], [], [], [], []
+    tracking: dict[str, list[float]] = {key: [] for key in TRACKING_KEYS}
+    done, flipped, terminated = False, False, False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
+        total += float(reward)
+        length += 1
+        done = terminated or truncated
+        speeds.append(info.get("x_velocity", np.nan))
+        if commanded:
+            path += float(np.linalg.norm(data.qpos[:2] - position))
+            position = data.qpos[:2].copy()
+            for key in TRACKING_KEYS:
+                tracking[key].append(float(info[key]))
+        forces.extend(info["actuator_force"])
+        velocities.extend(info["actuator_velocity"])
+        if "cpg_output" in info:
+            targets.extend(info["cpg_output"])
+        angles.append(data.qpos[joints].copy())
+        # Body 1 is every robot's torso: its z axis pointing down means it lies on its back.
+        flipped |= bool(data.xmat[1, 8] < 0.0)
+        if recorder is not None:
+            recorder.add(env)
+    force = np.array(forces)
+    rate = 1.0 / model.opt.timestep
+    frequencies, sm_terms = metrics.smoothness_spectrum(force, rate)
+    # Forward progress; of a commanded robot the path walked in the plane, whichever way.
+    distance = path if commanded else float(info["x_position"]) - start_x
+    return {
+        "return": total,
+        "length": length,
+        "forward_speed": float(np.nanmean(speeds)),
+        "distance": distance,
+        "flipped": flipped,
+        "fell": bool(terminated),  # ended by the robot's own termination, not the time limit
+        **({key: float(np.mean(v)) for key, v in tracking.items()} if commanded else {}),
+        "command_change": metrics.command_change(force),
+        "command_jerk": metrics.command_jerk(force),
+        "max_command_jump": metrics.max_command_jump(force),
+        "smoothness_sm": float(sm_terms.sum()),
+        "smoothness_sm_above_10hz": float(sm_terms[frequencies > SM_SPLIT_HZ].sum()),
+        "saturated_fraction": metrics.saturated_fraction(force, force_limits(model)),
+        # Power at physics rate, for CPG robots and raw twins alike.
+        "cost_of_transport": metrics.cost_of_transport(
+            force,
+            np.array(velocities),
+            dt=float(model.opt.timestep),
+            mass=mujoco.mj_getTotalmass(model),
+            gravity=float(np.linalg.norm(model.opt.gravity)),
+            distance=distance,
+        ),
+        "_trace": {"commands": force, "targets": np.array(targets), "angles": np.array(angles)},
+    }
+
+
+def render_kwargs(env_id: str, env_kwargs: dict[str, Any], camera: str | None) -> dict[str, Any]:
+    """``gymnasium.make`` keywords that render frames from ``camera``: by default the robot's
+    tracking camera if its model has one, else the free default camera."""
+    if camera is None and ("camera_name" in env_kwargs or "camera_id" in env_kwargs):
+        return {"render_mode": "rgb_array"}  # the config chose its camera itself
+    probe = gym.make(env_id, **env_kwargs)
+    robot: Any = probe.unwrapped
+    model = robot.model
+    names = [model.camera(i).name for i in range(model.ncam)]
+    probe.close()
+    if camera is None:
+        camera = TRACK_CAMERA if TRACK_CAMERA in names else None
+    elif camera not in names:
+        raise ConfigError(
+            f"--camera must name a camera of {env_id}'s model "
+            f"({', '.join(names) if names else 'it has none'}), got {camera!r}"
+        )
+    return {"render_mode": "rgb_array", **({} if camera is None else {"camera_name": camera})}
+
+
+def evaluate(
+    agent: Policy,
+    episodes: int = 10,
+    seed: int = 0,
+    deterministic: bool = True,
+    video: Path | None = None,
+    plot: Path | None = None,
+    *,
+    camera: str | None = None,
+    video_frames: int | None = None,
+    perturbations: tuple[perturb.Perturbation, ...] = (),
+) -> dict[str, Any]:
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results.
+
+    ``video``: an MP4 of the first ``video_frames`` env steps of the first episode (default
+    all of it), rendered headless from ``camera`` (default the robot's tracking camera).
+    ``plot``: a PNG of the first episode's CPG outputs (or motor commands) and joint angles.
+    The ``mean_*`` entries are means over episodes (``mean_max_command_jump`` too: the mean
+    of each episode's largest jump); ``mean_cost_of_transport`` is ``inf`` if any episode did
+    not move forward. ``perturbations`` (:mod:`agents.perturb`) change the env; the
+    results list them under ``"perturbations"``.
+    """
+    env_id, env_kwargs = registry_id(agent.env_id), dict(agent.env_kwargs)
+    recorder = None
+    if video is not None:
+        # Headless rendering; set here, where frames are rendered, and only if unset.
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        env_kwargs.update(render_kwargs(env_id, env_kwargs, camera))
+    env = perturb.make_env(env_id, env_kwargs, perturbations)
+    if video is not None:
+        limit = video_frames or (env.spec.max_episode_steps if env.spec else None) or 1000
+        recorder = Recorder(limit)
+    try:
+        results = [
+            run_episode(env, agent, seed + k, deterministic, recorder if k == 0 else None)
+            for k in range(episodes)
+        ]
+    finally:
+        if recorder is not None:
+            recorder.close()
+    if video is not None and recorder is not None:
+        import imageio.v2 as imageio
+
+        video.parent.mkdir(parents=True, exist_ok=True)
+        imageio.mimsave(video, recorder.frames, fps=env.metadata.get("render_fps", 25))
+    if plot is not None:
+        names = [robot_model(env).joint(int(robot_model(env).actuator_trnid[i, 0])).name
+                 for i in channel_actuators(env)]  # fmt: skip
+        plot_episode(results[0]["_trace"], env, plot, names)
+    env.close()
+    summary = summarise(agent.env_id, deterministic, seed, results)
+    episodes = summary.pop("episodes")  # stays last
+    return {**summary, "perturbations": [p.record() for p in perturbations], "episodes": episodes}
+
+
+def summarise(
+    env_id: str, deterministic: bool, seed: int, results: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The JSON of an evaluation: means over episodes, then one entry per episode."""
+    returns = np.array([r["return"] for r in results])
+
+    def mean(key: str) -> float:
+        return float(np.mean([r[key] for r in results]))
+
+    return {
+        "env_id": env_id,
+        "deterministic": deterministic,
+        "seed": seed,
+        "mean_return": float(returns.mean()),
+        "std_return": float(returns.std()),
+        "mean_length": mean("length"),
+        "mean_forward_speed": mean("forward_speed"),
+        "flipped_fraction": mean("flipped"),
+        "fall_rate": mean("fell"),
+        **{f"mean_{key}": mean(key) for key in EPISODE_KEYS},
+        **{f"mean_{key}": mean(key) for key in TRACKING_KEYS if key in results[0]},
+        "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
+    }

@@ -1,0 +1,97 @@
+"""Plots of one evaluated episode: CPG outputs (or raw motor commands) and joint angles over
+time, a quadruped's channels one panel per joint type. Matplotlib is imported on first use."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["channel_groups", "plot_episode"]
+
+ZOOM_S = 3.0  # seconds shown in the plots' zoomed panels: a few gait cycles
+
+
+def output_label(env: gym.Env) -> str:
+    """What the top panels show, with its unit."""
+    try:
+        mode = env.get_wrapper_attr("mode")
+    except AttributeError:
+        return "motor command\n(action units)"
+    return "CPG output (rad)" if mode == "position" else "CPG output\n(x half ctrlrange)"
+
+
+LEG_WORDS = {"fr", "fl", "rr", "rl", "front", "back", "rear", "left", "right", "joint"}
+MAX_TRACES = 6  # traces one panel can hold and stay readable
+
+
+def channel_groups(names: list[str]) -> list[tuple[str, list[int]]]:
+    """Channels split into panels of at most :data:`MAX_TRACES` traces: by joint type where
+    the names say it (the Ant's ``hip_1 .. hip_4`` and ``ankle_1 .. ankle_4``, a Go1's
+    ``FR_hip_joint`` ...), else in order. Returns ``(group name, channel indices)`` pairs.
+
+    Example:
+        >>> channel_groups(["hip_1", "ankle_1", "hip_2", "ankle_2"] * 2)[0]
+        ('hip', [0, 2, 4, 6])
+        >>> channel_groups(["bthigh", "bshin", "bfoot"])
+        [('', [0, 1, 2])]
+    """
+    if len(names) <= MAX_TRACES:
+        return [("", list(range(len(names))))]
+    kinds: dict[str, list[int]] = {}
+    for k, name in enumerate(names):
+        words = [w for w in name.lower().split("_") if not w.isdigit() and w not in LEG_WORDS]
+        kinds.setdefault("_".join(words) or name, []).append(k)
+    if 1 < len(kinds) < len(names) and all(len(c) <= MAX_TRACES for c in kinds.values()):
+        return list(kinds.items())
+    chunks = range(0, len(names), MAX_TRACES)
+    return [(f"{k + 1}-{min(k + MAX_TRACES, len(names))}", list(range(k, k + MAX_TRACES))[
+        : len(names) - k]) for k in chunks]  # fmt: skip
+
+
+def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path, names: list[str]) -> None:
+    """CPG outputs (or raw motor commands) and joint angles of one episode over time: the
+    whole episode on the left, its last :data:`ZOOM_S` seconds on the right; a quadruped's
+    channels one panel per joint type, legs told apart by colour. ``names``: the joint of
+    each channel."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    robot: Any = env.unwrapped
+    model = robot.model
+    outputs = trace["targets"] if trace["targets"].size else trace["commands"]
+    t_out = model.opt.timestep * np.arange(1, len(outputs) + 1)
+    t_angle = robot.dt * np.arange(1, len(trace["angles"]) + 1)
+    groups = channel_groups(names)
+    rows = [(g, members, outputs, t_out, output_label(env)) for g, members in groups]
+    rows += [(g, members, trace["angles"], t_angle, "joint angle (rad)") for g, members in groups]
+    fig, axes = plt.subplots(
+        len(rows), 2, figsize=(12, 1.0 + 2.2 * len(rows)), dpi=100, sharex="col",
+        sharey="row", gridspec_kw={"width_ratios": (3, 1)}, layout="constrained", squeeze=False,
+    )  # fmt: skip
+    zoom_start = max(t_angle[-1] - ZOOM_S, 0.0)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for row, (group, members, values, times, label) in enumerate(rows):
+        for col, since in enumerate((0.0, zoom_start)):
+            ax, shown = axes[row, col], times >= since
+            for n, k in enumerate(members):
+                ax.plot(times[shown], values[shown, k], lw=1, color=colours[n % len(colours)],
+                        label=names[k])  # fmt: skip
+            ax.grid(alpha=0.3)
+        title = f"{group}: {label}" if group else label
+        axes[row, 0].set_ylabel(title, fontsize=10)
+        if group or row in (0, len(groups)):
+            axes[row, 1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5),
+                                title="joint", title_fontsize=8)  # fmt: skip
+    for col in range(2):
+        axes[-1, col].set_xlabel("time (s)", fontsize=10)
+    spec = env.spec.id if env.spec else "episode"
+    axes[0, 0].set_title(f"{spec}: whole episode ({t_angle[-1]:.1f} s)", fontsize=11)
+    axes[0, 1].set_title(f"last {t_angle[-1] - zoom_start:.1f} s", fontsize=11)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
