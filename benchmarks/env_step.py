@@ -17,6 +17,11 @@ import numpy as np
 import cpg_env
 
 
+def shape(env: gym.Env) -> tuple[int, ...]:
+    """The shape of ``env``'s (Box) action space."""
+    return tuple(env.action_space.shape or ())
+
+
 def steps_per_second(env: gym.Env, actions: np.ndarray) -> float:
     env.reset(seed=0)
     start = time.perf_counter()
@@ -43,8 +48,8 @@ def main() -> None:
     for env_id in args.ids:
         cpg, raw = gym.make(env_id), gym.make(cpg_env.RAW_TWIN[env_id])
         rng = np.random.default_rng(0)
-        cpg_actions = rng.uniform(-1, 1, (args.steps, *cpg.action_space.shape))
-        raw_actions = rng.uniform(-1, 1, (args.steps, *raw.action_space.shape))
+        cpg_actions = rng.uniform(-1, 1, (args.steps, *shape(cpg)))
+        raw_actions = rng.uniform(-1, 1, (args.steps, *shape(raw)))
         best_cpg = best_raw = 0.0
         for _ in range(args.repeats):
             best_raw = max(best_raw, steps_per_second(raw, raw_actions))

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -33,13 +32,12 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from agents.config import EVAL_SEED
+from cpg_env.robots import ROBOTS
 
-from cpg_env.robots import ROBOTS  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 ROBOT_KEYS = {robot.key: robot for robot in ROBOTS.values()}
-EVAL_SEED = 10_000
 
 
 def episode_return(env: gym.Env, action: np.ndarray, seed: int) -> float:
@@ -65,7 +63,8 @@ def base_gain(robot: Any, make_kwargs: dict[str, Any]) -> np.ndarray:
     """What ``--gains`` factors scale, per channel: the joints' stiffness, else the default kp."""
     probe = {**make_kwargs, "mode": "position", "kp": 1.0, "kd": 0.0}
     env = gym.make(robot.env_id, **probe)
-    model = env.unwrapped.model
+    unwrapped: Any = env.unwrapped
+    model = unwrapped.model
     stiffness = model.jnt_stiffness[model.actuator_trnid[env.get_wrapper_attr("actuators"), 0]]
     if np.all(stiffness > 0):
         return stiffness
@@ -97,7 +96,8 @@ def search(args: argparse.Namespace) -> dict[str, Any]:
     rng = np.random.default_rng(args.seed)
     base = base_gain(robot, make_kwargs) if args.gains else None
     samples = []
-    env = gym.make(robot.env_id, **make_kwargs, **({} if base is None else gains(1.0, base)))
+    kwargs: dict[str, Any] = {**make_kwargs, **({} if base is None else gains(1.0, base))}
+    env = gym.make(robot.env_id, **kwargs)
     grid = grid_actions(env, args.grid) if args.grid else None
     for k in range(len(grid) if grid else args.samples):
         kwargs = dict(make_kwargs)

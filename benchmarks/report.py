@@ -1,7 +1,7 @@
 """The learning benchmark's report: IQM with stratified bootstrap CIs and the probability of
 improvement (rliable), learning curves, smoothness and energy, every target met or missed.
 
-    python benchmarks/learning.py --report
+    python -m benchmarks.learning --report
 
 Statistics as Agarwal et al. 2021 ("Deep Reinforcement Learning at the Edge of the Statistical
 Precipice", NeurIPS) recommend, computed with their ``rliable`` library: per robot and
@@ -14,88 +14,32 @@ arm's IQM at its last checkpoint.
 
 from __future__ import annotations
 
-import functools
 import json
-import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from benchmarks.learning import (
+from benchmarks.stats import REPS, improvement_ci, interval_estimates, iqm_ci, verdict
+from benchmarks.stats import iqm as iqm_point
+from benchmarks.studies import (
     ARMS,
     CHECKPOINTS,
     ROBOT_KEYS,
     config_sha,
     is_current_final,
     read_results,
+    read_variants,
     variant_config,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
 MARK_START, MARK_END = "<!-- learning:start -->", "<!-- learning:end -->"
 SUMMARY_START, SUMMARY_END = "<!-- summary:start -->", "<!-- summary:end -->"
-REPS = 2_000  # arch's bootstrap runs in Python: 2000 resamples take about a second
 # Published raw PPO returns at 1M steps the raw arms must reach (mean over seeds): RL
 # Baselines3 Zoo's PPO on Swimmer-v3, HalfCheetah-v3 and Ant-v3 (rounded down, as the evidence
 # standard of docs/benchmarks.md states). Swimmer5 has none; the Swimmer's number applies.
 PUBLISHED_RAW_1M = {"swimmer": 280.0, "swimmer5": 280.0, "halfcheetah": 5000.0, "ant": 1300.0}
-
-
-def _rng() -> np.random.RandomState:
-    return np.random.RandomState(0)  # the report is reproducible: same files, same numbers
-
-
-def _estimates(scores: dict[str, Any], func: Any, reps: int) -> tuple[dict, dict]:
-    """rliable's point estimates and 95 % stratified bootstrap intervals, reproducibly."""
-    from rliable import library as rly
-
-    # rliable's StratifiedBootstrap draws its indices from NumPy's global generator, not from
-    # the RandomState it is given: seed that one too, and put it back afterwards.
-    state = np.random.get_state()  # noqa: NPY002  (the legacy global generator is the point)
-    np.random.seed(0)  # noqa: NPY002
-    try:
-        with warnings.catch_warnings():  # arch deprecates the RandomState rliable passes it
-            warnings.simplefilter("ignore", FutureWarning)
-            return rly.get_interval_estimates(scores, func, reps=reps, random_state=_rng())
-    finally:
-        np.random.set_state(state)  # noqa: NPY002
-
-
-def _iqm(s: np.ndarray) -> np.ndarray:
-    from rliable import metrics
-
-    return np.array([metrics.aggregate_iqm(s)])
-
-
-def iqm_ci(scores: np.ndarray, reps: int = REPS) -> tuple[float, float, float]:
-    """IQM of one score per run and its 95 % stratified bootstrap interval."""
-    return _iqm_ci(tuple(float(s) for s in np.ravel(scores)), reps)
-
-
-@functools.cache
-def _iqm_ci(scores: tuple[float, ...], reps: int) -> tuple[float, float, float]:
-    point, interval = _estimates({"x": np.array(scores).reshape(-1, 1)}, _iqm, reps)
-    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
-
-
-def improvement_ci(x: np.ndarray, y: np.ndarray, reps: int = REPS) -> tuple[float, float, float]:
-    """P(X > Y) over runs (ties count half) and its 95 % stratified bootstrap interval."""
-    from rliable import metrics
-
-    x = np.asarray(x, dtype=float).reshape(len(x), -1)
-    y = np.asarray(y, dtype=float).reshape(len(y), -1)
-    point, interval = _estimates({"p": (x, y)}, metrics.probability_of_improvement, reps)
-    lo, hi = np.ravel(interval["p"])
-    return float(point["p"]), float(lo), float(hi)
-
-
-def verdict(p_lo: float, p_hi: float) -> str:
-    if p_lo > 0.5:
-        return "CPG better"
-    if p_hi < 0.5:
-        return "raw better"
-    return "not significant"
 
 
 def load_scores(
@@ -408,7 +352,7 @@ def aggregate_section(out: Path) -> list[str]:
             arm: np.array([[c[arm][step][s] / n for c, n, _ in per_robot.values()] for s in seeds])
             for arm in ARMS
         }
-        point, interval = _estimates(arrays, _iqm, REPS)
+        point, interval = interval_estimates(arrays, iqm_point, REPS)
         p, lo, hi = improvement_ci(arrays["cpg"], arrays["raw"])
         cells = [
             f"{point[a][0]:.2f} [{interval[a][0, 0]:.2f}, {interval[a][1, 0]:.2f}]" for a in ARMS
@@ -422,8 +366,6 @@ def aggregate_section(out: Path) -> list[str]:
 
 def ablation_section(out: Path) -> list[str]:
     """Variants of benchmarks/variants.yaml run on the benchmark seeds, beside both arms."""
-    from benchmarks.learning import read_variants
-
     lines: list[str] = []
     for robot, variants in read_variants().items():
         rows = []

@@ -33,13 +33,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.config import EVAL_SEED
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 RUNS = RESULTS / "runs"
 CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"  # the throughput runs
 SB3_CONFIG = ROOT / "configs" / "swimmer_cpg.yaml"
-EVAL_SEED = 10_000
-sys.path.insert(0, str(ROOT))
 # One torch thread per process, as for train.py below: on 2 cores, the learner's extra threads
 # and the env runners otherwise take the CPUs from each other (steps/s fall by half or more).
 os.environ.setdefault("OMP_NUM_THREADS", "1")

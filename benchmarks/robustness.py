@@ -21,19 +21,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+import cpg_env
+from agents.config import EVAL_SEED
+from agents.episodes import evaluate
+from agents.open_loop import OpenLoopAgent, open_loop_agent
+from agents.perturb import PERTURBATIONS, Perturbation
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
-
-import cpg_env  # noqa: E402
-from agents.episodes import evaluate  # noqa: E402
-from agents.open_loop import OpenLoopAgent, open_loop_agent  # noqa: E402
-from agents.perturb import PERTURBATIONS, Perturbation  # noqa: E402
 
 # Sizes of each perturbation (issue 23); the first is the nominal env, or None where the
 # nominal is not one of the sizes (friction: the model's own, 0.8 at the Go1's feet).
@@ -241,7 +240,7 @@ def main() -> None:
     parser.add_argument(
         "--seed",
         type=int,
-        default=10_000,
+        default=EVAL_SEED,
         help="episode k of each point resets with seed S + k (default 10000)",
     )
     parser.add_argument(

@@ -15,22 +15,25 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
+
+from agents import metrics
+from agents.backends import load_agent
+from agents.config import EVAL_SEED
+from agents.episodes import SM_SPLIT_HZ, force_limits, run_episode
+from agents.rundir import has_model
+from cpg_env.robots import ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from agents import metrics  # noqa: E402
-from agents.backends import load_agent  # noqa: E402
-from agents.episodes import SM_SPLIT_HZ, force_limits, run_episode  # noqa: E402
-from agents.rundir import has_model  # noqa: E402
-from benchmarks.learning import EVAL_SEED, ROBOT_KEYS  # noqa: E402
+ROBOT_KEYS = {robot.key: robot for robot in ROBOTS.values()}
 
 TRACE_S = 2.0  # seconds of force shown in the bottom row
 COLORS = {"cpg": "C3", "raw": "0.4"}
@@ -42,7 +45,8 @@ def episode_forces(run_dir: Path) -> tuple[np.ndarray, float, np.ndarray]:
     env = gym.make(agent.env_id.split(":", 1)[-1], **dict(agent.env_kwargs))
     try:
         result = run_episode(env, agent, EVAL_SEED, deterministic=True)
-        model = env.unwrapped.model
+        robot: Any = env.unwrapped
+        model = robot.model
         return result["_trace"]["commands"], 1.0 / model.opt.timestep, force_limits(model)
     finally:
         env.close()

@@ -57,7 +57,7 @@ def measure(threads: list[int], steps: int, label: str, out: Path) -> Timings:
 
 
 def main() -> None:
-    sys.stdout.reconfigure(line_buffering=True)  # type: ignore[attr-defined]
+    sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=16384, help="env steps per run")
     parser.add_argument("--hogs", type=int, default=2, help="CPU-bound processes beside the runs")

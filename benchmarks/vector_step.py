@@ -44,7 +44,7 @@ def compare(env_id: str, n: int, steps: int, repeats: int) -> dict[str, float]:
     }
     rng = np.random.default_rng(0)
     actions = {
-        k: rng.uniform(-1, 1, (steps, *e.action_space.shape)).astype(np.float32)
+        k: rng.uniform(-1, 1, (steps, *(e.action_space.shape or ()))).astype(np.float32)
         for k, e in envs.items()
     }
     best = dict.fromkeys(envs, 0.0)
@@ -58,7 +58,9 @@ def compare(env_id: str, n: int, steps: int, repeats: int) -> dict[str, float]:
 
 def threads(env_id: str, n: int, counts: list[int], steps: int, repeats: int) -> dict[int, float]:
     envs = {c: gym.make_vec(env_id, num_envs=n, num_threads=c) for c in counts}
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, *envs[counts[0]].action_space.shape))
+    actions = np.random.default_rng(0).uniform(
+        -1, 1, (steps, *(envs[counts[0]].action_space.shape or ()))
+    )
     best = dict.fromkeys(counts, 0.0)
     for _ in range(repeats):
         for c, e in envs.items():

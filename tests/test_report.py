@@ -12,36 +12,37 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 report = pytest.importorskip("benchmarks.report")
+stats = pytest.importorskip("benchmarks.stats")
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
     scores = np.array([0.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 100.0])
-    iqm, lo, hi = report.iqm_ci(scores, reps=500)
+    iqm, lo, hi = stats.iqm_ci(scores, reps=500)
     assert iqm == pytest.approx(12.5)  # 11, 12, 13, 14: the outer quarters are cut
     assert lo <= iqm <= hi and hi - lo < 100
 
 
 def test_intervals_are_the_same_on_every_call():
     scores = np.array([246.6, 250.0, 230.0, 263.2, 258.7])
-    first = report.iqm_ci(scores, reps=500)
-    report._iqm_ci.cache_clear()
+    first = stats.iqm_ci(scores, reps=500)
+    stats._iqm_ci.cache_clear()
     np.random.seed(123)  # noqa: NPY002  (whatever the global state)
-    assert report.iqm_ci(scores, reps=500) == first
+    assert stats.iqm_ci(scores, reps=500) == first
     x, y = np.array([1.0, 3.0, 5.0]), np.array([2.0, 2.5, 4.0])
-    assert report.improvement_ci(x, y, reps=500) == report.improvement_ci(x, y, reps=500)
+    assert stats.improvement_ci(x, y, reps=500) == stats.improvement_ci(x, y, reps=500)
 
 
 def test_probability_of_improvement_and_verdict():
     better, worse = np.array([5.0, 6.0, 7.0, 8.0]), np.array([1.0, 2.0, 3.0, 4.0])
-    p, lo, hi = report.improvement_ci(better, worse, reps=500)
+    p, lo, hi = stats.improvement_ci(better, worse, reps=500)
     assert (p, lo, hi) == (1.0, 1.0, 1.0)
-    assert report.verdict(lo, hi) == "CPG better"
-    p, lo, hi = report.improvement_ci(np.array([1.0, 3.0]), np.array([2.0, 2.0]), reps=500)
-    assert p == 0.5 and report.verdict(lo, hi) == "not significant"
+    assert stats.verdict(lo, hi) == "CPG better"
+    p, lo, hi = stats.improvement_ci(np.array([1.0, 3.0]), np.array([2.0, 2.0]), reps=500)
+    assert p == 0.5 and stats.verdict(lo, hi) == "not significant"
 
 
 def _final(out, robot, arm, seed, **numbers):
-    from benchmarks.learning import POWER_SAMPLING, config_sha, variant_config
+    from benchmarks.studies import POWER_SAMPLING, config_sha, variant_config
 
     record = {"config_sha": config_sha(variant_config(robot, arm, 0, 1)), **numbers}
     record["power_sampling"] = POWER_SAMPLING
@@ -102,7 +103,7 @@ def test_spectrum_figure_names_the_runs_it_lacks(tmp_path):
 
 
 def _record(out, robot, arm, seed, checkpoint, **numbers):
-    from benchmarks.learning import config_sha, variant_config
+    from benchmarks.studies import config_sha, variant_config
 
     record = {"robot": robot, "arm": arm, "variant": arm, "seed": seed, "checkpoint": checkpoint,
               "config_sha": config_sha(variant_config(robot, arm, 0, 1)), **numbers}  # fmt: skip

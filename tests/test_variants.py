@@ -12,14 +12,16 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 learning = pytest.importorskip("benchmarks.learning")
+maintenance = pytest.importorskip("benchmarks.maintenance")
+studies = pytest.importorskip("benchmarks.studies")
 
-VARIANTS = [(robot, name) for robot, names in learning.read_variants().items() for name in names]
+VARIANTS = [(robot, name) for robot, names in studies.read_variants().items() for name in names]
 
 
 @pytest.mark.parametrize(("robot", "variant"), VARIANTS, ids=[f"{r}-{v}" for r, v in VARIANTS])
 def test_variant_resolves_and_builds_its_env(robot, variant):
-    config = learning.variant_config(robot, variant, seed=0, total=1000)
-    arm, _ = learning.variant_spec(robot, variant)
+    config = studies.variant_config(robot, variant, seed=0, total=1000)
+    arm, _ = studies.variant_spec(robot, variant)
     assert variant.startswith(arm)  # cpg_* changes the CPG arm's config, raw_* the raw arm's
     assert config["env_id"].endswith("Raw-v0") == (arm == "raw")
     env = gym.make(config["env_id"], **config["env_kwargs"])
@@ -33,22 +35,22 @@ def test_variant_resolves_and_builds_its_env(robot, variant):
 def test_every_committed_result_is_of_its_variants_current_config():
     # The report reads only results stamped with their variant's current config hash. A config
     # changed without keeping its results under a variant that pins it would drop them silently.
-    out = learning.ROOT / "benchmarks" / "results"
+    out = studies.ROOT / "benchmarks" / "results"
     checked = 0
     for path in sorted(out.glob("*_s*.jsonl")):
-        records = learning.read_results(path)
-        if not records or records[0].get("robot") not in learning.ROBOT_KEYS:
+        records = studies.read_results(path)
+        if not records or records[0].get("robot") not in studies.ROBOT_KEYS:
             continue  # not a result file of this benchmark (benchmarks/rllib_learning.py's)
         first = records[0]
-        sha = learning.config_sha(learning.variant_config(first["robot"], first["variant"], 0, 1))
+        sha = studies.config_sha(studies.variant_config(first["robot"], first["variant"], 0, 1))
         stale = [r["checkpoint"] for r in records if r.get("config_sha") != sha]
         assert not stale, f"{path.name}: checkpoints {stale} are not of the current config"
         checked += 1
     for path in sorted(out.glob("final/*.json")):
-        parts = learning.split_run_name(path.stem)
+        parts = studies.split_run_name(path.stem)
         assert parts is not None, f"{path.name} is not named <robot>_<variant>__s<seed>"
         robot, variant, _ = parts
-        sha = learning.config_sha(learning.variant_config(robot, variant, 0, 1))
+        sha = studies.config_sha(studies.variant_config(robot, variant, 0, 1))
         assert json.loads(path.read_text()).get("config_sha") == sha, path.name
         checked += 1
     assert checked > 0
@@ -62,8 +64,8 @@ def test_every_logged_tuning_trial_resolves_to_its_variant():
     # A trial's variant must say what ran, so the log can be checked: each variant still defined
     # resolves to the hash logged with its trial (the oldest trials, scored otherwise, are history
     # under hist_* names without a definition).
-    log = learning.read_results(learning.ROOT / "benchmarks" / "results" / "tuning.jsonl")
-    variants = learning.read_variants()
+    log = studies.read_results(studies.ROOT / "benchmarks" / "results" / "tuning.jsonl")
+    variants = studies.read_variants()
     checked = 0
     for trial in log:
         robot, variant = trial["robot"], trial["variant"]
@@ -72,7 +74,7 @@ def test_every_logged_tuning_trial_resolves_to_its_variant():
         if variant not in variants.get(robot, {}):
             assert variant.startswith("hist_"), f"{robot} {variant}: logged, but not defined"
             continue
-        sha = learning.config_sha(learning.variant_config(robot, variant, trial["seed"], 1))
+        sha = studies.config_sha(studies.variant_config(robot, variant, trial["seed"], 1))
         assert sha == trial["config_sha"], f"{robot} {variant}: resolves to {sha}"
         checked += 1
     assert checked >= 30
@@ -81,9 +83,9 @@ def test_every_logged_tuning_trial_resolves_to_its_variant():
 def test_run_dirs_that_cannot_be_continued_are_moved_aside(tmp_path):
     import yaml
 
-    config = learning.variant_config("swimmer", "cpg", seed=0, total=1000)
-    sha = learning.config_sha(config)
-    other = learning.config_sha(learning.variant_config("swimmer", "cpg_amplitude15", 0, 1000))
+    config = studies.variant_config("swimmer", "cpg", seed=0, total=1000)
+    sha = studies.config_sha(config)
+    other = studies.config_sha(studies.variant_config("swimmer", "cpg_amplitude15", 0, 1000))
     runs = {}
     for name, with_model in [("ok", True), ("interrupted", False), ("old", True)]:
         run_dir = runs[name] = tmp_path / name
@@ -102,7 +104,7 @@ def test_run_dirs_that_cannot_be_continued_are_moved_aside(tmp_path):
 
 
 def _sha(robot, variant):
-    return learning.config_sha(learning.variant_config(robot, variant, 0, 1))
+    return studies.config_sha(studies.variant_config(robot, variant, 0, 1))
 
 
 def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_path):
@@ -116,8 +118,8 @@ def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_pat
     (tmp_path / "final" / "swimmer_cpg__s0.json").write_text(json.dumps({"config_sha": old}))
     (tmp_path / "runs" / "swimmer_cpg__s0").mkdir(parents=True)
     (tmp_path / "runs" / "swimmer_cpg__s0__stale_1").mkdir()  # moved aside: left alone
-    learning.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
-    pinned = learning.read_results(tmp_path / "swimmer_cpg_amplitude15_s0.jsonl")
+    maintenance.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
+    pinned = studies.read_results(tmp_path / "swimmer_cpg_amplitude15_s0.jsonl")
     assert pinned == [{**record, "variant": "cpg_amplitude15", "config_sha": old}]
     assert sorted(p.name for p in tmp_path.glob("*.jsonl")) == [
         "swimmer5_cpg_s0.jsonl", "swimmer_cpg_amplitude15_s0.jsonl",
@@ -127,22 +129,22 @@ def test_pin_keeps_an_arms_results_under_the_variant_of_their_old_config(tmp_pat
         "swimmer_cpg__s0__stale_1", "swimmer_cpg_amplitude15__s0"]  # fmt: skip
     # and back: a variant's results become the arm's only if the arm gives their config
     with pytest.raises(SystemExit, match="swimmer_cpg_amplitude15_s0.jsonl was trained with"):
-        learning.pin(tmp_path, "swimmer", "cpg_amplitude15", "cpg")
+        maintenance.pin(tmp_path, "swimmer", "cpg_amplitude15", "cpg")
 
 
 def test_pin_refuses_results_of_another_config_and_moves_nothing(tmp_path):
     now = {"robot": "swimmer", "variant": "cpg", "config_sha": _sha("swimmer", "cpg")}
     (tmp_path / "swimmer_cpg_s0.jsonl").write_text(json.dumps(now) + "\n")
     with pytest.raises(SystemExit, match="swimmer_cpg_s0.jsonl was trained with config"):
-        learning.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
+        maintenance.pin(tmp_path, "swimmer", "cpg", "cpg_amplitude15")
     with pytest.raises(SystemExit, match="must be two names of one arm of swimmer"):
-        learning.pin(tmp_path, "swimmer", "raw", "cpg_amplitude15")
+        maintenance.pin(tmp_path, "swimmer", "raw", "cpg_amplitude15")
     with pytest.raises(SystemExit, match="no results of swimmer's cpg_amplitude15"):
-        learning.pin(tmp_path, "swimmer", "cpg_amplitude15", "cpg")
+        maintenance.pin(tmp_path, "swimmer", "cpg_amplitude15", "cpg")
     assert [p.name for p in tmp_path.iterdir()] == ["swimmer_cpg_s0.jsonl"]
 
 
 def test_run_names_split_into_robot_variant_and_seed():
-    assert learning.split_run_name("halfcheetah_raw_rlzoo__s2") == ("halfcheetah", "raw_rlzoo", 2)
+    assert studies.split_run_name("halfcheetah_raw_rlzoo__s2") == ("halfcheetah", "raw_rlzoo", 2)
     for name in ("ant_cpg__s0__stale_17", "rllib_ant_s0", "ant_cpg", "ant___s1"):
-        assert learning.split_run_name(name) is None, name
+        assert studies.split_run_name(name) is None, name
