@@ -37,3 +37,13 @@ def test_every_command_line_flag_says_what_it_does():
             if not any(k.arg == "help" for k in node.keywords):
                 missing.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert not missing, f"add_argument without help: {', '.join(missing)}"
+
+
+def test_agents_and_benchmarks_import_without_a_cycle():
+    import subprocess
+
+    script = ROOT / "docs" / "figures" / "import_graph.py"
+    done = subprocess.run([sys.executable, str(script), "--check"], capture_output=True,
+                          text=True, timeout=60)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("no cycle")
