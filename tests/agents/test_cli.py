@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ALL_CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
-# The SB3 configs; those of backend rllib are tested in tests/test_rllib.py.
+# The SB3 configs; those of backend rllib are tested in tests/agents/test_rllib.py.
 CONFIGS = [c for c in ALL_CONFIGS if yaml.safe_load(c.read_text()).get("backend") != "rllib"]
 TINY = [
     "--total-timesteps", "256",

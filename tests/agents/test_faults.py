@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "swimmer_cpg.yaml"
 EVAL_FREQ, CHECKPOINT_FREQ, ROLLOUT = 256, 512, 256  # 4 envs x 64 steps per rollout
 TINY = [

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 report = pytest.importorskip("benchmarks.report")
 stats = pytest.importorskip("benchmarks.stats")
@@ -91,7 +91,7 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
 def test_spectrum_figure_names_the_runs_it_lacks(tmp_path):
     import subprocess
 
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "spectrum.py"
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "spectrum.py"
     done = subprocess.run(
         [sys.executable, str(script), "--runs", str(tmp_path), "--out", str(tmp_path / "x.png")],
         capture_output=True, text=True, timeout=120,

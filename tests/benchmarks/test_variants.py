@@ -9,7 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 learning = pytest.importorskip("benchmarks.learning")
 maintenance = pytest.importorskip("benchmarks.maintenance")

@@ -30,7 +30,7 @@ pytestmark = [pytest.mark.rllib, pytest.mark.slow]
 
 from agents.rllib.cluster import in_loopback_namespace  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "swimmer_cpg_rllib.yaml"
 TINY = [
     "--no-progress",

@@ -23,7 +23,7 @@ from agents.perturb import (
 )
 from cpg_env.robots.go1 import ACTION_SCALE, HOME
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GO1_IDS = ("cpg_env/Go1-v0", "cpg_env/Go1Raw-v0", "cpg_env/Go1Foot-v0")
 STILL = {"reset_noise_scale": 0.0, "command": (0.0, 0.0, 0.0)}
 
