@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 import cpg_env
-from agents.config import EVAL_SEED
+from agents.config import EVAL_SEED, registry_id
 from agents.episodes import evaluate
 from agents.open_loop import OpenLoopAgent, open_loop_agent
 from agents.perturb import PERTURBATIONS, Perturbation
@@ -68,7 +68,7 @@ class Arm:
 
 
 def _stem(env_id: str) -> str:
-    return env_id.split(":", 1)[-1].split("/", 1)[-1]
+    return registry_id(env_id).split("/", 1)[-1]
 
 
 def _open_loop(env_id: str) -> Any:

@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 
 from agents import metrics
 from agents.backends import load_agent
-from agents.config import EVAL_SEED
+from agents.config import EVAL_SEED, registry_id
 from agents.episodes import SM_SPLIT_HZ, force_limits, run_episode
 from agents.rundir import has_model
 from cpg_env.robots import ROBOTS
@@ -42,7 +42,7 @@ COLORS = {"cpg": "C3", "raw": "0.4"}
 def episode_forces(run_dir: Path) -> tuple[np.ndarray, float, np.ndarray]:
     """The applied forces ``(T, nu)`` of one evaluation episode, the physics rate, the limits."""
     agent = load_agent(run_dir)
-    env = gym.make(agent.env_id.split(":", 1)[-1], **dict(agent.env_kwargs))
+    env = gym.make(registry_id(agent.env_id), **dict(agent.env_kwargs))
     try:
         result = run_episode(env, agent, EVAL_SEED, deterministic=True)
         robot: Any = env.unwrapped
