@@ -401,7 +401,7 @@ def tuning_section(out: Path) -> list[str]:
     lines = [
         "### Tuning trials",
         "",
-        "Every trial, both arms, is one line of "
+        "Every trial, both arms, is a line of "
         "[benchmarks/results/tuning.jsonl](../benchmarks/results/tuning.jsonl) (robot, arm, "
         "variant, changed keys, budget, seed, return, how it was evaluated).",
         "",
@@ -410,7 +410,18 @@ def tuning_section(out: Path) -> list[str]:
     ]
     for robot in ROBOT_KEYS:
         for arm in ARMS:
-            rows = [r for r in trials if r["robot"] == robot and r["arm"] == arm]
+            # A trial is a variant on a seed, scored at its largest budget (a trial evaluated
+            # on the way there has a line per checkpoint).
+            last: dict[tuple[str, int], dict[str, Any]] = {}
+            for r in trials:
+                key = (r["variant"], r["seed"])
+                if (
+                    r["robot"] == robot
+                    and r["arm"] == arm
+                    and (key not in last or r["budget"] > last[key]["budget"])
+                ):
+                    last[key] = r
+            rows = list(last.values())
             if not rows:
                 lines.append(f"| {robot} | {arm} | 0 | | | |")
                 continue

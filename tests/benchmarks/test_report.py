@@ -172,3 +172,15 @@ def test_tracking_table_and_targets_of_a_commanded_robot(tmp_path):
     assert "falls less often at its last checkpoint: **met** (200,000: 10% vs 30%)" in targets[2]
     # a robot whose records have no tracking errors gets no table
     assert report.tracking_lines(tmp_path, "swimmer", []) == []
+
+
+def test_a_trial_logged_at_several_budgets_counts_once_at_its_largest(tmp_path):
+    rows = [
+        {"robot": "go1", "arm": "raw", "variant": "raw_base", "seed": 100, "budget": b,
+         "mean_return": r}
+        for b, r in ((50_000, 16.0), (200_000, 15.6), (100_000, 15.9))
+    ] + [{"robot": "go1", "arm": "raw", "variant": "raw_x", "seed": 100, "budget": 200_000,
+          "mean_return": 15.5}]  # fmt: skip
+    (tmp_path / "tuning.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    lines = report.tuning_section(tmp_path)
+    assert "| go1 | raw | 2 | raw_base | 15.6 | 200,000 |" in lines
