@@ -269,7 +269,7 @@ def test_registry_covers_every_id():
 
 @pytest.mark.slow
 def test_train_py_with_batched_envs_resumes_and_writes_monitor_csv(tmp_path):
-    from tests.test_cli import ROOT, TINY, run
+    from tests.agents.test_cli import ROOT, TINY, run
 
     run_dir = tmp_path / "run"
     first = run("train.py", str(ROOT / "configs" / "swimmer_cpg.yaml"), *TINY, "--set",
