@@ -50,6 +50,7 @@ def test_cleanrl_ppo_trains_and_is_seeded():
     assert re.sub(r"SPS=\d+", "", again) == re.sub(r"SPS=\d+", "", out)
 
 
+@pytest.mark.slow  # the script in a subprocess
 def test_cleanrl_ppo_bad_env_id_is_one_line():
     done = subprocess.run(
         [

@@ -271,6 +271,7 @@ def test_reloaded_agent_acts_as_the_trained_one(tmp_path):
     assert not np.array_equal(agent.act(obs), model.predict(obs, deterministic=True)[0])
 
 
+@pytest.mark.slow  # the real script in a subprocess
 def test_open_loop_baseline_scores_like_a_hand_set_oscillator(tmp_path):
     path = tmp_path / "open_loop.json"
     done = run("-m", "agents.evaluate", "--open-loop", "cpg_env/Swimmer-v0", "--episodes", "1",
@@ -280,6 +281,7 @@ def test_open_loop_baseline_scores_like_a_hand_set_oscillator(tmp_path):
     assert result["mean_return"] > 330
 
 
+@pytest.mark.slow  # the real script in a subprocess
 def test_open_loop_takes_params(tmp_path):
     path = tmp_path / "open_loop.json"
     params = "{amplitude: 0.0, frequency: 0.5, phase_shift: 0.0, offset: 0.0}"
@@ -479,6 +481,7 @@ BAD_TRAIN = [
 ]
 
 
+@pytest.mark.slow  # the real script in a subprocess
 def test_backend_rllib_without_ray_gives_one_clear_line(tmp_path):
     from importlib.util import find_spec
 
@@ -510,6 +513,7 @@ def test_bad_training_input_gives_one_clear_line(args, message, tmp_path, capsys
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow  # the real script in a subprocess
 @pytest.mark.parametrize("args, message", BAD_TRAIN[:3] + BAD_TRAIN[-3:])
 def test_bad_training_input_gives_one_clear_line_from_the_script(args, message, tmp_path):
     done = run("train.py", *args(tmp_path), "--run-dir", str(tmp_path / "run"), cwd=tmp_path)
@@ -588,6 +592,7 @@ def test_bad_evaluation_input_gives_one_clear_line(args, message, tmp_path, caps
     assert not (tmp_path / "v.mp4").exists()
 
 
+@pytest.mark.slow  # the real script in a subprocess
 @pytest.mark.parametrize("args, message", BAD_EVAL[:2] + BAD_EVAL[-2:])
 def test_bad_evaluation_input_gives_one_clear_line_from_the_script(args, message, tmp_path):
     done = run("-m", "agents.evaluate", *args(tmp_path), cwd=tmp_path)
