@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.arguments import integer_at_least
 from agents.backends import RunOptions, backend_of
 from agents.config import apply_overrides, load_config, validate
 from agents.errors import ConfigError, RunError
@@ -49,7 +50,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--device", choices=("cpu", "cuda", "auto"), help="where torch trains (config device)"
     )
     parser.add_argument(
-        "--torch-threads", type=_count, metavar="T", help="torch CPU threads (config "
+        "--torch-threads", type=integer_at_least(0), metavar="T", help="torch CPU threads (config "
         "torch_threads, default 1; 0: torch's default, one per core); may change on --resume",
     )  # fmt: skip
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run")
@@ -78,8 +79,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--ray-address", metavar="ADDR", help="join this Ray cluster (default: RAY_ADDRESS; "
         "without either, a local Ray instance is started and shut down)",
     )  # fmt: skip
-    rllib.add_argument("--num-env-runners", type=_count, metavar="K", help="sampling workers")
-    rllib.add_argument("--envs-per-runner", type=_count, metavar="E", help="envs in each one")
+    rllib.add_argument(
+        "--num-env-runners", type=integer_at_least(0), metavar="K", help="sampling workers"
+    )
+    rllib.add_argument(
+        "--envs-per-runner", type=integer_at_least(0), metavar="E", help="envs in each one"
+    )
     args = parser.parse_args(argv)
     if (args.config is None) == (args.resume is None):
         parser.error("give a CONFIG to start a run, or --resume RUN_DIR to continue one")
@@ -93,16 +98,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             "--torch-threads may change"
         )
     return args
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
 
 
 def _seconds(text: str) -> float:

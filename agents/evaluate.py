@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from agents import perturb
+from agents.arguments import integer_at_least
 from agents.episodes import TRACK_CAMERA, TRACKING_KEYS, evaluate
 from agents.errors import ConfigError
 from agents.protocols import Policy
@@ -86,16 +87,6 @@ def plural(count: int, noun: str) -> str:
     return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
-
-
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="python -m agents.evaluate", description=(__doc__ or "").split("\n")[0]
@@ -104,7 +95,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--open-loop", metavar="ENV_ID", help="evaluate the open-loop CPG instead")
     parser.add_argument("--params", help="open-loop CPG inputs: a YAML mapping or a YAML file")
     parser.add_argument(
-        "--episodes", type=_positive, default=10, metavar="N", help="episodes (default 10)"
+        "--episodes",
+        type=integer_at_least(1),
+        default=10,
+        metavar="N",
+        help="episodes (default 10)",
     )
     parser.add_argument(
         "--seed", type=int, default=0, metavar="S", help="episode k resets with seed S + k "
@@ -117,14 +112,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "of an older cpg-env: pickles, which can run any code when loaded",
     )  # fmt: skip
     parser.add_argument(
-        "--torch-threads", type=_threads, default=DEFAULT_TORCH_THREADS, metavar="T",
+        "--torch-threads", type=integer_at_least(0), default=DEFAULT_TORCH_THREADS, metavar="T",
         help=f"torch CPU threads (default {DEFAULT_TORCH_THREADS}; 0: torch's default, one per "
         "core)",
     )  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the results here")
     parser.add_argument("--video", type=Path, help="MP4 of the first episode (headless)")
     parser.add_argument(
-        "--video-frames", type=_positive, metavar="N", help="only its first N env steps"
+        "--video-frames", type=integer_at_least(1), metavar="N", help="only its first N env steps"
     )
     parser.add_argument(
         "--camera", metavar="NAME", help=f"model camera of the video (default {TRACK_CAMERA!r})"
@@ -143,16 +138,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.video is None and (args.video_frames is not None or args.camera is not None):
         parser.error("--video-frames and --camera go with --video")
     return args
-
-
-def _threads(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
 
 
 def _params(text: str | None) -> dict[str, Any] | None:
