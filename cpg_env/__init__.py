@@ -43,7 +43,16 @@ for _id, (_entry, _steps) in FOOT_SPACE_IDS.items():
 
 # Loaded on first use (PEP 562): the names that need MuJoCo, and the submodules as attributes.
 _LAZY = {"CPGAction": "cpg_env.wrappers"}
-_SUBMODULES = ("action_map", "foot_space", "legs", "physics", "stepping", "vector", "wrappers")
+_SUBMODULES = (
+    "action_map",
+    "foot_space",
+    "legs",
+    "physics",
+    "state",
+    "stepping",
+    "vector",
+    "wrappers",
+)
 
 
 def __getattr__(name: str) -> Any:

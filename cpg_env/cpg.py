@@ -235,6 +235,23 @@ class _Network:
         self._updates = state["updates"]
         self._next_wrap = state["next_wrap"]
 
+    def state_arrays(self) -> dict[str, FloatArray]:
+        """What changes as the network runs (state, inputs, update count), as arrays: an
+        exact resume's part of the CPG (cpg_env.state). Settings are not included."""
+        return {
+            "zu": self._zu.copy(),
+            "updates": np.array([self._updates, self._next_wrap], dtype=np.int64),
+        }
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        """Put :meth:`state_arrays` of a network with the same settings back."""
+        zu = np.asarray(arrays["zu"], dtype=np.float64)
+        if zu.shape != self._zu.shape:
+            raise ValueError(f"CPG state must have shape {self._zu.shape}, got {zu.shape}")
+        self._zu[...] = zu
+        self._updates, self._next_wrap = (int(v) for v in arrays["updates"])
+        self._dirty = True
+
     # ---------------------------------------------------------------- validation
     def _shape_text(self, size: int) -> str:
         return f"a scalar, ({size},), ({size}, 1)"

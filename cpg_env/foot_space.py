@@ -363,6 +363,13 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         info["cpg_state"] = self._cpg_state(state)
         return self._observation(obs, state), info
 
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The CPG's state and inputs (cpg_env.state: exact resume)."""
+        return self.cpg.state_arrays()
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        self.cpg.load_state_arrays(arrays)
+
     def action_for(self, **values: Any) -> np.ndarray:
         """The action that sets the learned inputs to the given values (others mid-range), in
         the constructor's units (mu, Hz, rad): how an open-loop gait is written as a policy."""

@@ -18,6 +18,8 @@ The physics backend is the one interface between the robots' formulas and a simu
             # one mj_step per command row, the solver's warm start carried over, for the
             # given envs (None: all); returns the force each actuator applied at each step
         actuator_velocity: (N, frame_skip, nu)   # after each physics step of the last step
+        def state_arrays() -> dict of arrays   # what a step changes, for an exact resume
+        def load_state_arrays(arrays) -> None  # put it back into a backend of the same model
 
 :class:`MujocoBatchBackend` implements it with ``mujoco.batch.Batch``: its state rows are
 ``mjSTATE_INTEGRATION``, which includes ``qacc_warmstart``, so that consecutive env steps
@@ -71,6 +73,10 @@ class PhysicsBackend(Protocol):
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None: ...
 
     def step(self, rows: IntArray | None, ctrl: FloatArray) -> FloatArray: ...
+
+    def state_arrays(self) -> dict[str, np.ndarray]: ...
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None: ...
 
 
 class MujocoBatchBackend:
@@ -165,6 +171,26 @@ class MujocoBatchBackend:
         if self._with_cfrc_ext:
             self._complete_cfrc_ext(range(self.num_envs) if rows is None else rows.tolist())
         return force
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The state rows (``mjSTATE_INTEGRATION``, warm start included) and the outputs a
+        step leaves that are read before the next one recomputes them."""
+        return {
+            "state": np.array(self.batch.state),
+            "cfrc_ext": self._cfrc_ext.copy(),
+            "actuator_velocity": self._velocity.copy(),
+        }
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        """Put :meth:`state_arrays` of a backend of the same model and size back."""
+        state = np.asarray(arrays["state"])
+        if state.shape != self.batch.state.shape:
+            raise ValueError(
+                f"physics state must have shape {self.batch.state.shape}, got {state.shape}"
+            )
+        self.batch.state[...] = state
+        self._cfrc_ext[...] = arrays["cfrc_ext"]
+        self._velocity[...] = arrays["actuator_velocity"]
 
     def _complete_cfrc_ext(self, rows: Any) -> None:
         """``mj_rnePostConstraint`` per env, as Gymnasium's ``do_simulation`` ends (see above)."""

@@ -31,6 +31,7 @@ from cpg_env.cpg import BatchCPG
 from cpg_env.physics import FloatArray, IntArray, MujocoBatchBackend, PhysicsBackend
 from cpg_env.robots import ROBOTS, Robot, make_cpg, make_raw
 from cpg_env.robots.task import RobotTask
+from cpg_env.state import generator_from_text, generator_text
 from cpg_env.wrappers import CPGAction
 
 __all__ = [
@@ -43,6 +44,10 @@ __all__ = [
     "make_cpg_vec",
     "make_raw_vec",
 ]
+
+
+def _part(arrays: dict[str, Any], prefix: str) -> dict[str, Any]:
+    return {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
 
 
 def _masked(info: dict[str, Any], mask: NDArray[np.bool_]) -> dict[str, Any]:
@@ -106,6 +111,32 @@ class RobotVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._before = self.task.position(self.physics)
         self._all = np.arange(self.num_envs)
+
+    # ---------------------------------------------------------------- state
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything a step changes, as arrays (cpg_env.state: exact resume): the physics,
+        the task's state, each env's generator, step count and pending autoreset."""
+        arrays = {f"physics.{k}": v for k, v in self.physics.state_arrays().items()}
+        arrays.update({f"task.{k}": v for k, v in self.task.state_arrays().items()})
+        arrays["rngs"] = np.array([str(generator_text(rng)) for rng in self._rngs])
+        arrays["elapsed"] = self._elapsed.copy()
+        arrays["autoreset"] = self._autoreset.copy()
+        arrays["before"] = np.array(self._before)
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        """Put :meth:`state_arrays` of a vector env of the same id, keywords and size back."""
+        if np.shape(arrays["elapsed"]) != (self.num_envs,):
+            raise ValueError(
+                f"vector env state of {np.shape(arrays['elapsed'])} envs, this one has "
+                f"{self.num_envs}"
+            )
+        self.physics.load_state_arrays(_part(arrays, "physics."))
+        self.task.load_state_arrays(_part(arrays, "task."))
+        self._rngs = [generator_from_text(text) for text in arrays["rngs"]]
+        self._elapsed[...] = arrays["elapsed"]
+        self._autoreset[...] = arrays["autoreset"]
+        self._before = np.array(arrays["before"])
 
     # ---------------------------------------------------------------- checks
     def _check_actions(self, actions: Any) -> np.ndarray:
@@ -424,6 +455,15 @@ class CPGVectorEnv(RobotVectorEnv):
 
     def _extra_reset_info(self, info: dict[str, Any]) -> None:
         info["cpg_state"] = self._state
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        arrays = super().state_arrays()
+        arrays.update({f"cpg.{k}": v for k, v in self.cpg.state_arrays().items()})
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        super().load_state_arrays(arrays)
+        self.cpg.load_state_arrays(_part(arrays, "cpg."))
 
 
 def _num_threads(kwargs: dict[str, Any]) -> int:

@@ -296,6 +296,13 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         info["cpg_state"] = state = self.cpg.state[0]
         return self._observation(obs, state), info
 
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The CPG's state and inputs (cpg_env.state: exact resume)."""
+        return self.cpg.state_arrays()
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        self.cpg.load_state_arrays(arrays)
+
 
 # The keywords that configure the CPG layer: CPGAction's own, but the robot and its reward
 # weight (``ctrl_cost_weight`` is the robot's keyword, which the wrapper reads from it).

@@ -309,6 +309,8 @@ class Go1Task:
     operation over the batch; the single env calls them with ``num_envs = 1``.
     """
 
+    STATE = ("command", "last_action", "air_time", "last_contact")
+
     def __init__(self, settings: Go1Settings, num_envs: int = 1) -> None:
         self.settings = s = settings
         n = int(num_envs)
@@ -319,6 +321,20 @@ class Go1Task:
         self._terms = tuple((name, w * s.dt) for name, w in s.weights.items())
         self._inv_scale = 1.0 / s.action_scale
         self._inv_sigma = 1.0 / s.tracking_sigma
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The per-env state (cpg_env.state: exact resume)."""
+        return {name: getattr(self, name).copy() for name in self.STATE}
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        for name in self.STATE:
+            value = np.asarray(arrays[name])
+            if value.shape != getattr(self, name).shape:
+                raise ValueError(
+                    f"Go1 task {name} must have shape {getattr(self, name).shape}, got "
+                    f"{value.shape}"
+                )
+            setattr(self, name, value.astype(getattr(self, name).dtype))
 
     def draw_reset(
         self, rng: np.random.Generator, init_qpos: FloatArray, nv: int
@@ -555,6 +571,13 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
     def _get_reset_info(self) -> dict[str, Any]:
         return {"command": self.task.command[0].copy()}
 
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The task's state: command, last action, air times (cpg_env.state)."""
+        return self.task.state_arrays()
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        self.task.load_state_arrays(arrays)
+
 
 class Go1RawEnv(ServoForceInfoMixin, Go1Env):
     """The joint-target twin: :class:`Go1Env` with ``info["actuator_force"]`` and
@@ -583,6 +606,12 @@ class Go1VectorTask(RobotTask):
     def reset_rows(self, rows: Any) -> None:
         self.formulas.reset(rows, np.array(self._pending))
         self._pending.clear()
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return self.formulas.state_arrays()
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        self.formulas.load_state_arrays(arrays)
 
     def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
         return self.formulas.ctrl_of_action(actions)

@@ -52,6 +52,13 @@ class RobotTask:
         """After the physics of ``rows`` was reset to the states of their ``draw_reset``
         (in that order): the task's own state, for robots that keep one."""
 
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The task's own per-env state (cpg_env.state: exact resume); none by default."""
+        return {}
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        """Put :meth:`state_arrays` back."""
+
     def position(self, physics: PhysicsBackend) -> FloatArray:
         """What the forward velocity is the rate of, ``(N, 2)`` or ``(N, 1)``."""
         raise NotImplementedError
