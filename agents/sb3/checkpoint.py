@@ -3,9 +3,10 @@
 A snapshot holds ``policy.pt`` and ``optimizer.pt`` (``torch.save`` of the state dicts, read
 back with ``torch.load(..., weights_only=True)``, which refuses anything but tensors and plain
 containers), ``vecnormalize.npz`` (the observation and return statistics and the per-env
-return accumulators; read with ``allow_pickle=False``) and ``state.json`` (the step and update
-counters). Loading rebuilds PPO from the run's config (:func:`agents.sb3.model.make_model`) and
-loads these into it.
+return accumulators; read with ``allow_pickle=False``), ``state.json`` (the step and update
+counters) and, in the snapshots training writes, ``rollout.npz`` (the generators, the envs
+mid-episode and PPO's last observation: :mod:`agents.sb3.rollout_state`). Loading rebuilds
+PPO from the run's config (:func:`agents.sb3.model.make_model`) and loads these into it.
 """
 
 from __future__ import annotations
@@ -26,12 +27,15 @@ __all__ = [
     "NORMALIZER_KEYS",
     "load_normalizer",
     "normalizer_arrays",
+    "read_rollout",
     "restore",
     "save",
     "snapshot_files",
 ]
 
 POLICY, OPTIMIZER, STATS, STATE = "policy.pt", "optimizer.pt", "vecnormalize.npz", "state.json"
+#: the rest of an exact resume (agents.sb3.rollout_state), in snapshots of a rollout's start
+ROLLOUT = "rollout.npz"
 NORMALIZER_KEYS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count")
 
 
@@ -86,8 +90,10 @@ def snapshot_files(
     stats: dict[str, np.ndarray] | None,
     steps: int,
     extra: dict[str, Any] | None,
+    rollout: dict[str, np.ndarray] | None = None,
 ) -> dict[str, bytes]:
-    """The files of a snapshot of ``model`` at ``steps`` env steps with statistics ``stats``."""
+    """The files of a snapshot of ``model`` at ``steps`` env steps with statistics ``stats``
+    (and ``rollout``, the state for an exact resume)."""
     files = {
         POLICY: _torch_bytes(model.policy.state_dict()),
         OPTIMIZER: _torch_bytes(model.policy.optimizer.state_dict()),
@@ -101,6 +107,8 @@ def snapshot_files(
     }
     if stats is not None:
         files[STATS] = _npz_bytes(stats)
+    if rollout is not None:
+        files[ROLLOUT] = _npz_bytes(rollout)
     return files
 
 
@@ -148,6 +156,20 @@ def read_stats(snapshot: Snapshot, files: dict[str, bytes]) -> dict[str, np.ndar
     if missing:
         raise SnapshotError(f"{path} lacks {', '.join(missing)}")
     return arrays
+
+
+def read_rollout(path: Any) -> dict[str, np.ndarray] | None:
+    """The rollout state of the snapshot at ``path`` (None if it has none), without pickle."""
+    snapshot, files = read_snapshot(path)
+    if ROLLOUT not in files:
+        return None
+    try:
+        with np.load(io.BytesIO(files[ROLLOUT]), allow_pickle=False) as data:
+            return {key: np.array(data[key]) for key in data.files}
+    except Exception as err:
+        raise SnapshotError(
+            f"{snapshot.path / ROLLOUT} cannot be loaded: {type(err).__name__}: {err}"
+        ) from None
 
 
 def restore(model: BaseAlgorithm, path: Any, *, optimizer: bool = True) -> Snapshot:

@@ -4,7 +4,9 @@ The run directory (agents.rundir) gets ``config.yaml`` (the resolved config and 
 versions), the snapshots ``model/`` and ``best_model/``, ``checkpoints/step_<N>/``,
 ``eval/evaluations.npz``, ``monitor/`` CSVs and ``tb/PPO_<k>/`` TensorBoard logs (one folder
 per session). Every snapshot holds the state at the start of a rollout (after an update): the
-weights, the optimizer, the VecNormalize statistics and the step counter of one moment.
+weights, the optimizer, the VecNormalize statistics and the step counter of one moment, and,
+for envs in this process, the generators and the envs mid-episode (agents.sb3.rollout_state),
+so that a resumed run continues exactly as the run that never stopped.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from agents.interrupt import StopRequest, deferred_signals
 from agents.progress import DEFAULT_EVERY_S, ProgressLines, progress_mode
 from agents.protocols import RunSummary
 from agents.rundir import Snapshot, load_run_config, write_config
-from agents.sb3 import checkpoint
+from agents.sb3 import checkpoint, rollout_state
 from agents.sb3.envs import make_eval_env, make_training_env
 from agents.sb3.model import make_model
 from agents.threads import set_torch_threads
@@ -111,7 +113,8 @@ def boundary_of(model: BaseAlgorithm) -> Boundary:
     normalizer = model.get_vec_normalize_env()
     stats = None if normalizer is None else checkpoint.normalizer_arrays(normalizer)
     steps = int(model.num_timesteps)
-    return Boundary(steps, checkpoint.snapshot_files(model, stats, steps, None), time.time())
+    files = checkpoint.snapshot_files(model, stats, steps, None, rollout_state.capture(model))
+    return Boundary(steps, files, time.time())
 
 
 def finite_parameters(model: BaseAlgorithm) -> bool:
@@ -203,12 +206,14 @@ def _manifest_entry(path: Path, key: str, default: Any) -> Any:
 
 class GridEval(EvalCallback):
     """SB3's EvalCallback at every multiple of ``eval.freq`` env steps (absolute steps, so a
-    resumed run stays on the grid), writing ``eval/evaluations.npz`` atomically and the best
-    model as the snapshot ``best_model/`` (its score in the manifest)."""
+    resumed run stays on the grid), each on the same seeded episodes, writing
+    ``eval/evaluations.npz`` atomically and the best model as the snapshot ``best_model/``
+    (its score in the manifest)."""
 
     def __init__(self, config: dict[str, Any], run_dir: Path, keeper: RunKeeper) -> None:
+        self.eval_seed = config["seed"] + EVAL_SEED
         super().__init__(
-            make_eval_env(config, seed=config["seed"] + EVAL_SEED),
+            make_eval_env(config, seed=self.eval_seed),
             n_eval_episodes=config["eval"]["episodes"],
             eval_freq=1,  # gated by _on_step
             log_path=str(run_dir / "eval"),
@@ -236,6 +241,9 @@ class GridEval(EvalCallback):
         ):
             return True
         best = self.best_mean_reward
+        # Every evaluation plays the same episodes, whatever ran before (a resumed run's
+        # evaluations equal those of the run that never stopped).
+        self.eval_env.seed(self.eval_seed)
         result = super()._on_step()
         written = Path(str(self.log_path))
         if written.is_file():
@@ -417,6 +425,7 @@ def resume_run(
         _continue_monitor_clocks(venv, monitor)
         model = make_model(config, venv)
         checkpoint.restore(model, snapshot.path)
+        _restore_rollout(model, snapshot)
         best = _best_score(run_dir)
         return _learn(model, config, run_dir, log, best, progress)
 
@@ -439,6 +448,23 @@ def _resume_source(run_dir: Path, trust_pickle: bool) -> Snapshot | str | None:
     also = f"; skipped {skipped[0]}" if skipped else ""
     _notice(f"resuming from {where}/ at {snapshot.steps} steps{also}")
     return snapshot
+
+
+def _restore_rollout(model: PPO, snapshot: Snapshot) -> None:
+    """Continue the snapshot's rollout exactly, where it has its state; else say why not."""
+    arrays = checkpoint.read_rollout(snapshot.path)
+    if arrays is not None:
+        try:
+            rollout_state.apply(model, arrays)
+        except (KeyError, ValueError, TypeError) as err:
+            raise SnapshotError(
+                f"{snapshot.path / checkpoint.ROLLOUT} does not fit the run's envs: {err}"
+            ) from None
+        return
+    venv = model.get_env()
+    why = None if venv is None else rollout_state.why_not_exact(venv)
+    reason = why or "the snapshot holds no rollout state (an older cpg-env or step 0)"
+    _notice(f"resume is not exact: {reason}; the envs start new episodes")
 
 
 def _best_score(run_dir: Path) -> float | None:

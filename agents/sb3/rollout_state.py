@@ -1,0 +1,172 @@
+"""What an exact resume needs beyond the weights: the random generators, the training envs
+mid-episode and PPO's place in the rollout, as arrays (a snapshot's ``rollout.npz``).
+
+A snapshot is taken at the start of a rollout. Saved with it here: the global generators of
+torch, NumPy (SB3 shuffles minibatches with it) and Python; PPO's last observation, episode
+starts and episode-info buffer; and every training env's state (:mod:`cpg_env.state`: physics,
+CPG, task, generators, time limits), with SB3's ``Monitor`` or ``VecMonitor`` accumulators.
+Put back into a PPO rebuilt from the run's config, training continues as if it never
+stopped: the same parameters, bit for bit, on the same machine and thread count.
+
+Envs in subprocesses (``vec_env: subproc``) cannot be read from here: such snapshots get no
+rollout state, and their resume is not exact (it says so).
+"""
+
+from __future__ import annotations
+
+import random
+from collections import deque
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecMonitor
+
+from agents.sb3.batched import BatchedVecEnv
+
+__all__ = ["apply", "capture", "why_not_exact"]
+
+
+def why_not_exact(venv: VecEnv) -> str | None:
+    """Why the rollout state of ``venv`` cannot be saved, or None if it can."""
+    inner = _innermost(venv)
+    if isinstance(inner, (DummyVecEnv, BatchedVecEnv)):
+        return None
+    return f"its envs run in a {type(inner).__name__}, whose env states cannot be read"
+
+
+def _innermost(venv: VecEnv) -> VecEnv:
+    while isinstance(venv, VecEnvWrapper):
+        venv = venv.venv
+    return venv
+
+
+# ---------------------------------------------------------------------------- generators
+def _rng_arrays() -> dict[str, np.ndarray]:
+    # SB3 draws its minibatch permutations from NumPy's legacy global generator.
+    name, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002
+    assert name == "MT19937"
+    version, internal, gauss_next = random.getstate()
+    return {
+        "rng.torch": torch.get_rng_state().numpy().copy(),
+        "rng.numpy_keys": np.array(keys, dtype=np.uint32),
+        "rng.numpy_rest": np.array([pos, has_gauss, cached], dtype=np.float64),
+        "rng.python": np.array([version, *internal], dtype=np.int64),
+        "rng.python_gauss": np.array(np.nan if gauss_next is None else gauss_next),
+    }
+
+
+def _load_rngs(arrays: dict[str, np.ndarray]) -> None:
+    torch.set_rng_state(torch.from_numpy(np.array(arrays["rng.torch"], dtype=np.uint8)))
+    pos, has_gauss, cached = arrays["rng.numpy_rest"].tolist()
+    legacy = ("MT19937", arrays["rng.numpy_keys"], int(pos), int(has_gauss), cached)
+    np.random.set_state(legacy)  # noqa: NPY002
+    version, *internal = (int(v) for v in arrays["rng.python"])
+    gauss = float(arrays["rng.python_gauss"])
+    random.setstate((version, tuple(internal), None if np.isnan(gauss) else gauss))
+
+
+# ---------------------------------------------------------------------------- envs
+def _env_arrays(venv: VecEnv) -> dict[str, np.ndarray]:
+    from cpg_env.state import get_state
+
+    arrays: dict[str, np.ndarray] = {}
+    layer: Any = venv
+    while isinstance(layer, VecEnvWrapper):
+        if isinstance(layer, VecMonitor):
+            arrays["vecmonitor.returns"] = np.array(layer.episode_returns)
+            arrays["vecmonitor.lengths"] = np.array(layer.episode_lengths)
+            arrays["vecmonitor.count"] = np.array(layer.episode_count)
+        layer = layer.venv
+    if isinstance(layer, BatchedVecEnv):
+        native: Any = layer.venv  # cpg-env's vector envs (cpg_env.vector)
+        arrays.update({f"vector.{k}": v for k, v in native.state_arrays().items()})
+        return arrays
+    assert isinstance(layer, DummyVecEnv)
+    per_env = []
+    for env in layer.envs:
+        state = {}
+        if isinstance(env, Monitor):
+            state["monitor.rewards"] = np.array(env.rewards, dtype=np.float64)
+            state["monitor.needs_reset"] = np.array(env.needs_reset)
+            state["monitor.total_steps"] = np.array(env.total_steps)
+            env = env.env
+        state.update({f"env.{k}": v for k, v in get_state(env).items()})
+        per_env.append(state)
+    # One array per key over the envs (same layers each), but a Monitor's episode so far,
+    # whose length differs, is kept per env.
+    for key in per_env[0]:
+        if key == "monitor.rewards":
+            for i, state in enumerate(per_env):
+                arrays[f"dummy.{i}.{key}"] = state[key]
+        else:
+            arrays[f"dummy.{key}"] = np.stack([state[key] for state in per_env])
+    return arrays
+
+
+def _load_envs(venv: VecEnv, arrays: dict[str, np.ndarray]) -> None:
+    from cpg_env.state import set_state
+
+    layer: Any = venv
+    while isinstance(layer, VecEnvWrapper):
+        if isinstance(layer, VecMonitor):
+            layer.episode_returns = np.array(arrays["vecmonitor.returns"])
+            layer.episode_lengths = np.array(arrays["vecmonitor.lengths"])
+            layer.episode_count = int(arrays["vecmonitor.count"])
+        layer = layer.venv
+    # Seeds given when the env was built apply at its next reset; the run that never
+    # stopped had used them at step 0.
+    layer._reset_seeds()  # noqa: SLF001
+    layer._reset_options()  # noqa: SLF001
+    if isinstance(layer, BatchedVecEnv):
+        prefix = "vector."
+        native: Any = layer.venv
+        native.load_state_arrays(
+            {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
+        )
+        return
+    assert isinstance(layer, DummyVecEnv)
+    stacked = {k[len("dummy.") :]: v for k, v in arrays.items() if k.startswith("dummy.")}
+    for i, env in enumerate(layer.envs):
+        if isinstance(env, Monitor):
+            env.rewards = [float(r) for r in stacked[f"{i}.monitor.rewards"]]
+            env.needs_reset = bool(stacked["monitor.needs_reset"][i])
+            env.total_steps = int(stacked["monitor.total_steps"][i])
+            env = env.env
+        state = {k[4:]: v[i] for k, v in stacked.items() if k.startswith("env.")}
+        set_state(env, state)
+
+
+# ---------------------------------------------------------------------------- PPO
+def capture(model: BaseAlgorithm) -> dict[str, np.ndarray] | None:
+    """The rollout state of ``model`` now (at a rollout's start), or None where it cannot be
+    saved: before the first reset of the envs, or envs in subprocesses."""
+    venv = model.get_env()
+    if venv is None or model._last_obs is None or why_not_exact(venv) is not None:  # noqa: SLF001
+        return None
+    episodes = [(e["r"], e["l"], e["t"]) for e in (model.ep_info_buffer or [])]
+    return {
+        **_rng_arrays(),
+        "ppo.last_obs": np.array(model._last_obs),  # noqa: SLF001
+        "ppo.last_episode_starts": np.array(model._last_episode_starts),  # noqa: SLF001
+        "ppo.episodes": np.array(episodes, dtype=np.float64).reshape(-1, 3),
+        **_env_arrays(venv),
+    }
+
+
+def apply(model: BaseAlgorithm, arrays: dict[str, np.ndarray]) -> None:
+    """Put :func:`capture`'s arrays into ``model`` (rebuilt from the run's config, its
+    weights already loaded) and its envs; ``learn`` then continues without a reset."""
+    venv = model.get_env()
+    assert venv is not None
+    _load_envs(venv, arrays)
+    model._last_obs = np.array(arrays["ppo.last_obs"])  # noqa: SLF001
+    model._last_episode_starts = np.array(arrays["ppo.last_episode_starts"])  # noqa: SLF001
+    buffer: deque[dict[str, float]] = deque(maxlen=model._stats_window_size)  # noqa: SLF001
+    for r, length, t in arrays["ppo.episodes"].tolist():
+        buffer.append({"r": r, "l": int(length), "t": t})
+    model.ep_info_buffer = buffer
+    model.ep_success_buffer = deque(maxlen=model._stats_window_size)  # noqa: SLF001
+    _load_rngs(arrays)
