@@ -6,7 +6,7 @@ Each robot's module defines its task beside its Gymnasium env (``SwimmerTask`` b
 ``SwimmerEnv``, ...), and its registry row (:data:`cpg_env.robots.ROBOTS`) names it; the vector
 env builds it from the single env's instance, whose ``task_settings`` it reads. The tasks of
 Gymnasium's v5 robots (:class:`V5Task`) mirror the robot's own ``step`` formula for formula:
-env ``i`` of the vector env equals the single env (``tests/test_vector.py``).
+env ``i`` of the vector env equals the single env (``tests/cpg_env/test_vector.py``).
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ import pytest
 import cpg_env.cpg as cpg_module
 from cpg_env.cpg import CPG, BatchCPG, phase_shifts_for
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 def chain_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -622,7 +622,7 @@ def test_torch_is_imported_by_batches_only():
         "batch = c.BatchCPG(3, R=1.0, omega=0.1, mu=0.5, a=0.1, batch_size=2)\n"
         "print(batch.backend)\n"
     )
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     done = subprocess.run(
         [sys.executable, "-c", script], cwd=root, capture_output=True, text=True, timeout=60
     )
