@@ -674,6 +674,15 @@ class BatchCPG(_Network):
         self._row_next_wrap[...] = state["row_next_wrap"]
         self._next_wrap = int(self._row_next_wrap.min())
 
+    def state_arrays(self) -> dict[str, FloatArray]:
+        """:meth:`CPG.state_arrays` and each row's phase-wrap schedule."""
+        return {**super().state_arrays(), "row_next_wrap": self._row_next_wrap.copy()}
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        super().load_state_arrays(arrays)
+        self._row_next_wrap[...] = arrays["row_next_wrap"]
+        self._next_wrap = int(self._row_next_wrap.min())
+
     def _bind_kernel(self) -> None:
         """Structured update: the phase block, then the decoupled amplitude and offset pairs.
 

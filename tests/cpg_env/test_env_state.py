@@ -112,16 +112,18 @@ def test_a_restored_vector_env_continues_bit_for_bit(env_id):
     envs = gym.make_vec(env_id, num_envs=3, num_threads=1)
     envs.reset(seed=5)
     shape = envs.action_space.shape
-    for action in rng.uniform(-1, 1, (4, *shape)):
+    mask = np.array([True, False, True])
+    for k, action in enumerate(rng.uniform(-1, 1, (6, *shape))):
         envs.step(action)
+        if k == 2:  # rows on different schedules (episode steps, CPG phase wraps)
+            envs.reset(options={"reset_mask": mask})
     saved = _through_npz(envs.state_arrays())
     twin = gym.make_vec(env_id, num_envs=3, num_threads=1)
     twin.load_state_arrays(saved)
-    actions = rng.uniform(-1, 1, (6, *shape))
-    mask = np.array([True, False, True])
+    actions = rng.uniform(-1, 1, (20, *shape))  # past the CPG's next phase wrap
     _assert_same(_steps(envs, actions), _steps(twin, actions))
     (obs, info), (twin_obs, twin_info) = (
-        e.reset(options={"reset_mask": mask}) for e in (envs, twin)
+        e.reset(options={"reset_mask": ~mask}) for e in (envs, twin)
     )
     _assert_same([(obs, 0, False, False, info)], [(twin_obs, 0, False, False, twin_info)])
 
