@@ -95,14 +95,14 @@ def _env_arrays(venv: VecEnv) -> dict[str, np.ndarray]:
             env = env.env
         state.update({f"env.{k}": v for k, v in get_state(env).items()})
         per_env.append(state)
-    # One array per key over the envs (same layers each), but a Monitor's episode so far,
-    # whose length differs, is kept per env.
+    # One array per key over the envs (same layers each), but where the shapes differ (a
+    # Monitor's episode so far, MuJoCo's arrays sized by the contacts of the moment) one per env.
     for key in per_env[0]:
-        if key == "monitor.rewards":
-            for i, state in enumerate(per_env):
-                arrays[f"dummy.{i}.{key}"] = state[key]
+        values = [state[key] for state in per_env]
+        if len({value.shape for value in values}) == 1:
+            arrays[f"dummy.{key}"] = np.stack(values)
         else:
-            arrays[f"dummy.{key}"] = np.stack([state[key] for state in per_env])
+            arrays.update({f"dummy.{i}.{key}": value for i, value in enumerate(values)})
     return arrays
 
 
@@ -128,15 +128,17 @@ def _load_envs(venv: VecEnv, arrays: dict[str, np.ndarray]) -> None:
         )
         return
     assert isinstance(layer, DummyVecEnv)
-    stacked = {k[len("dummy.") :]: v for k, v in arrays.items() if k.startswith("dummy.")}
+    dummy = {k[len("dummy.") :]: v for k, v in arrays.items() if k.startswith("dummy.")}
     for i, env in enumerate(layer.envs):
+        own = f"{i}."
+        state = {k: v[i] for k, v in dummy.items() if not k[0].isdigit()}
+        state.update({k[len(own) :]: v for k, v in dummy.items() if k.startswith(own)})
         if isinstance(env, Monitor):
-            env.rewards = [float(r) for r in stacked[f"{i}.monitor.rewards"]]
-            env.needs_reset = bool(stacked["monitor.needs_reset"][i])
-            env.total_steps = int(stacked["monitor.total_steps"][i])
+            env.rewards = [float(r) for r in state["monitor.rewards"]]
+            env.needs_reset = bool(state["monitor.needs_reset"])
+            env.total_steps = int(state["monitor.total_steps"])
             env = env.env
-        state = {k[4:]: v[i] for k, v in stacked.items() if k.startswith("env.")}
-        set_state(env, state)
+        set_state(env, {k[4:]: v for k, v in state.items() if k.startswith("env.")})
 
 
 # ---------------------------------------------------------------------------- PPO

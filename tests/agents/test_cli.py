@@ -98,6 +98,8 @@ def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
     for snapshot in ("model", "best_model", f"checkpoints/step_{steps:09d}"):
         files = {"policy.pt", "optimizer.pt", "state.json", "manifest.json"}
         files |= {"vecnormalize.npz"} if saved["normalize"] else set()
+        # a rollout's start, for an exact resume; the best model is for evaluation only
+        files |= {"rollout.npz"} if snapshot != "best_model" else set()
         assert {p.name for p in (run_dir / snapshot).iterdir()} == files, snapshot
     assert not list(run_dir.rglob("*.zip")) and not list(run_dir.rglob("*.pkl"))
     assert list((run_dir / "monitor").glob("*.monitor.csv"))
@@ -214,8 +216,8 @@ def test_resume_continues_the_same_run(tmp_path):
     assert json.loads((run_dir / "model" / "state.json").read_text())["num_timesteps"] == 512
     assert "resuming from model/ at 256 steps" in done.stderr
     second = np.load(run_dir / "model" / "vecnormalize.npz")
-    # continued, not restarted: 256 more steps (and the 4 observations of the new reset)
-    assert second["obs_count"] == pytest.approx(first["obs_count"] + 256 + 4)
+    # continued, not restarted: 256 more steps, and no new reset (the episodes go on)
+    assert second["obs_count"] == pytest.approx(first["obs_count"] + 256)
     evaluations = np.load(run_dir / "eval" / "evaluations.npz")["timesteps"]
     assert list(evaluations) == [128, 256, 384, 512]
 

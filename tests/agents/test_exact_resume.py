@@ -61,9 +61,11 @@ def assert_same(a: dict, b: dict) -> None:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
-# The Swimmer in SB3's DummyVecEnv; the Go1 in the native vector env (the batched backend).
+# The Swimmer and the Ant (contacts: MuJoCo arrays of other sizes in each env) in SB3's
+# DummyVecEnv; the Go1 in the native vector env (the batched backend).
 CASES = {
     "dummy": ("swimmer_cpg", ()),
+    "dummy_contacts": ("ant_cpg", ("n_envs=2",)),
     "batched": ("go1_raw", ("n_envs=4",)),
 }
 
