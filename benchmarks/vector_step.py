@@ -1,7 +1,7 @@
 """Env steps per second of the native vector envs against Gymnasium's sync vectorisation.
 
     python benchmarks/vector_step.py [--sizes 1 4 16 64] [--repeats 3] [--threads 1 2]
-        [--ppo-steps 20000] [--ppo-set KEY=VALUE ...] [--skip-env]
+        [--ppo-steps 20000] [--ppo-configs PATH ...] [--ppo-set KEY=VALUE ...] [--skip-env]
 
 For every robot and batch size N, side by side in one process (alternating, best of the
 repeats, random actions drawn up front): (a) the CPG id as the native vector env
@@ -132,6 +132,12 @@ def main() -> None:
         "--ids", nargs="*", default=list(cpg_env.ENV_IDS), help="CPG ids to time (default all)"
     )
     parser.add_argument(
+        "--ppo-configs",
+        nargs="*",
+        default=[],
+        help="configs of the PPO comparison (default: the Swimmer's and HalfCheetah's CPG ones)",
+    )
+    parser.add_argument(
         "--ppo-set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides, both modes"
     )
     parser.add_argument("--skip-env", action="store_true", help="only the PPO comparison")
@@ -166,13 +172,16 @@ def env_tables(args: argparse.Namespace) -> None:
 
 def ppo_table(args: argparse.Namespace) -> None:
     extra = f", with {' '.join(args.ppo_set)}" if args.ppo_set else ""
-    print(f"\nPPO training steps/s, {args.ppo_steps} steps, configs/<robot>_cpg.yaml{extra}")
-    for robot in ROBOTS.values():
-        if robot.key not in ("swimmer", "halfcheetah") or robot.env_id not in args.ids:
-            continue
-        r = ppo(f"configs/{robot.key}_cpg.yaml", args.ppo_steps, args.ppo_set)
+    print(f"\nPPO training steps/s, {args.ppo_steps} steps{extra}")
+    configs = args.ppo_configs or [
+        f"configs/{robot.key}_cpg.yaml"
+        for robot in ROBOTS.values()
+        if robot.key in ("swimmer", "halfcheetah") and robot.env_id in args.ids
+    ]
+    for path in configs:
+        r = ppo(path, args.ppo_steps, args.ppo_set)
         print(
-            f"{robot.key:<24}dummy {r['dummy']:.0f}  batched {r['batched']:.0f}  "
+            f"{path:<28}dummy {r['dummy']:.0f}  batched {r['batched']:.0f}  "
             f"ratio {r['batched'] / r['dummy']:.2f}",
             flush=True,
         )

@@ -1,13 +1,13 @@
 # Unitree Go1 (MuJoCo Menagerie) following a velocity command under the foot-space CPG of CPG-RL
 # (docs/foot_space.md): 4 oscillators, amplitude and frequency per leg, trot phase pattern, foot
 # trajectories through the legs' IK into the robot's own servos. The PPO settings of
-# configs/go1_cpg.yaml, untuned, with the same 4096 steps per rollout as 4 envs x 1024 steps:
-# this id has no native vector env, and 4 dummy envs step as fast as 16.
+# configs/go1_cpg.yaml, untuned, with the same 4096 steps per rollout as 4 envs x 1024 steps,
+# through the native vector env (1.9x as fast as 4 dummy envs; the study's runs began on those).
 env_id: cpg_env/Go1Foot-v0
 env_kwargs:
   gait: trot
 n_envs: 4
-vec_env: dummy
+vec_env: batched
 normalize: true
 total_timesteps: 1000000
 eval: {freq: 50000, episodes: 5}

@@ -36,10 +36,16 @@ for _robot in ROBOTS.values():
                 max_episode_steps=_robot.max_episode_steps,
             )
 
-# The foot-space CPG's ids (cpg_env.foot_space): no raw twin of their own, no native vector env.
-for _id, (_entry, _steps) in FOOT_SPACE_IDS.items():
+# The foot-space CPG's ids (cpg_env.foot_space), with their native vector envs; no raw twin of
+# their own.
+for _id, (_entry, _vector_entry, _steps) in FOOT_SPACE_IDS.items():
     if _id not in registry:
-        register(id=_id, entry_point=_entry, max_episode_steps=_steps)
+        register(
+            id=_id,
+            entry_point=_entry,
+            vector_entry_point=_vector_entry,
+            max_episode_steps=_steps,
+        )
 
 # Loaded on first use (PEP 562): the names that need MuJoCo, and the submodules as attributes.
 _LAZY = {"CPGAction": "cpg_env.wrappers"}

@@ -577,6 +577,11 @@ class CPG(_Network):
         x += Z[:, 2 * n : 3 * n]
         return x
 
+    def rollout_states(self, steps: int) -> FloatArray:
+        """:meth:`rollout`, returning the whole state ``[phi | r | delta | r' | delta']``
+        after each update, ``(steps, 5n)``."""
+        return (self._to_physical @ self._advance(steps))[:, :, 0]
+
 
 def _numpy_sin(src: FloatArray, out: FloatArray) -> None:
     np.sin(src, out=out)
@@ -768,6 +773,12 @@ class BatchCPG(_Network):
         x *= Z[:, n : 2 * n]
         x += Z[:, 2 * n : 3 * n]
         return x.transpose(0, 2, 1)
+
+    def rollout_states(self, steps: int) -> FloatArray:
+        """:meth:`rollout`, returning the whole state of every row after each update,
+        ``(steps, batch_size, 5n)``. With ``exact=True`` phases, amplitudes and offsets equal
+        :meth:`CPG.rollout_states` bit for bit (the rates to rounding)."""
+        return (self._to_physical @ self._advance(steps)).transpose(0, 2, 1)
 
     def _product(self, W: FloatArray) -> FloatArray:
         if not self.exact:

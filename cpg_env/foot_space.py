@@ -35,8 +35,10 @@ __all__ = [
     "GO1_FOOT_OPEN_LOOP",
     "LEG_COUPLING",
     "FootSpaceCPG",
+    "FootSpaceVectorEnv",
     "FootTrajectory",
     "make_go1_foot",
+    "make_go1_foot_vec",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -193,7 +195,8 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self._frame_skip = int(robot.frame_skip)
         self.legs = legs if isinstance(legs, Legs) else Legs.from_model(robot.model, legs)
         n = len(self.legs.names)
-        self._servos = self._leg_servos(robot.model)
+        #: the actuator of each leg joint, in leg order
+        self.servos = self._leg_servos(robot.model)
         self.trajectory = FootTrajectory(
             _length("step_length", step_length),
             _length("height", height),
@@ -273,12 +276,14 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             raise ValueError(f"amplitude['low'] must be >= 0, got {low[:n]}")
         columns = np.concatenate([np.arange(u0.size)[where] for _, where, *_ in blocks])
         scale = np.concatenate([np.full(b[2].size, b[4]) for b in blocks])
-        self._U = np.zeros((low.size, u0.size))
-        self._U[np.arange(low.size), columns] = (high - low) / 2 * scale
+        #: the CPG's inputs of an action are ``u0 + clip(action, -1, 1) @ U``; ``u_reset`` those
+        #: of a reset (the vector env reads all three)
+        self.U = np.zeros((low.size, u0.size))
+        self.U[np.arange(low.size), columns] = (high - low) / 2 * scale
         u0[columns] = (high + low) / 2 * scale
-        self._u0 = u0
-        self._u_reset = u0.copy()
-        self._u_reset[slices["R"]] = 1.0  # start at zero step length: r = 1, r' = 0
+        self.u0 = u0
+        self.u_reset = u0.copy()
+        self.u_reset[slices["R"]] = 1.0  # start at zero step length: r = 1, r' = 0
         self.action_layout = tuple((name, b_low, b_high) for name, _, b_low, b_high, _ in blocks)
         self.action_space = spaces.Box(-1.0, 1.0, (low.size,), np.float32)
         self._amp_high = max(float(high[:n].max()), 1e-9)
@@ -287,7 +292,8 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         if not isinstance(base, spaces.Box) or len(base.shape) != 1:
             raise ValueError(f"the robot's observation space must be a 1-d Box, got {base}")
         n = self.cpg.n
-        self._feature_scale = np.concatenate(
+        #: scales of ``r`` and ``r'`` in the observation
+        self.feature_scale = np.concatenate(
             [np.full(n, 1.0 / self._amp_high), np.full(n, 2.0 / (self._amp_high * self.cpg.a))]
         )
         self.observation_space = spaces.Box(
@@ -307,20 +313,18 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     def _commands_of_cpg(self) -> int:
         """Advance the CPG over one env step; servo targets of every physics step into
         ``self._commands``; return how many foot targets were projected."""
-        n, states = self.cpg.n, self._states
-        for row in states:
-            self.cpg.update()
-            row[:] = self.cpg.state[0]
+        n = self.cpg.n
+        self._states = states = self.cpg.rollout_states(self._frame_skip)
         theta, r = states[:, :n], states[:, n : 2 * n]
         self._targets = self.trajectory.targets(r, theta, self.legs.hip)
         q, projected = self.legs.ik(self._targets)
-        self._commands[:, self._servos] = q.reshape(self._frame_skip, -1)
+        self._commands[:, self.servos] = q.reshape(self._frame_skip, -1)
         return int(projected.sum())
 
     def _observation(self, obs: np.ndarray, state: FloatArray) -> FloatArray:
         n = self.cpg.n
         theta = state[:n]
-        scaled = np.concatenate([state[n : 2 * n], state[3 * n : 4 * n]]) * self._feature_scale
+        scaled = np.concatenate([state[n : 2 * n], state[3 * n : 4 * n]]) * self.feature_scale
         return np.concatenate([obs, scaled, np.sin(theta), np.cos(theta)])
 
     def _cpg_state(self, state: FloatArray) -> FloatArray:
@@ -334,7 +338,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
                 f"action must be {self.action_space.shape} finite values, got {action!r}"
             )
         action = np.minimum(np.maximum(action, -1.0), 1.0)
-        self.cpg.set_inputs(self._u0 + action @ self._U, validate=False)
+        self.cpg.set_inputs(self.u0 + action @ self.U, validate=False)
         projected = self._commands_of_cpg()
         obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
         state = self._states[-1]
@@ -349,19 +353,21 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
-        n = self.cpg.n
-        if isinstance(self._init_phase, str):
-            if self.gait is None:
-                phase = self.np_random.uniform(0.0, 2.0 * np.pi, n)
-            else:
-                phase = np.asarray(GAITS[self.gait]) + self.np_random.uniform(0.0, 2.0 * np.pi)
-        else:
-            phase = self._init_phase
-        self.cpg.set_inputs(self._u_reset, validate=False)
+        phase = self.draw_phase(self.np_random)
+        self.cpg.set_inputs(self.u_reset, validate=False)
         self.cpg.reset(phase)
         state = self.cpg.state[0]
         info["cpg_state"] = self._cpg_state(state)
         return self._observation(obs, state), info
+
+    def draw_phase(self, rng: np.random.Generator) -> FloatArray:
+        """The phases of a reset, drawn after the robot's own reset noise."""
+        n = self.cpg.n
+        if not isinstance(self._init_phase, str):
+            return np.asarray(self._init_phase)
+        if self.gait is None:
+            return rng.uniform(0.0, 2.0 * np.pi, n)
+        return np.asarray(GAITS[self.gait]) + rng.uniform(0.0, 2.0 * np.pi)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The CPG's state and inputs (cpg_env.state: exact resume)."""
@@ -416,3 +422,110 @@ def make_go1_foot(**kwargs: Any) -> FootSpaceCPG:
     layer = {k: v for k, v in kwargs.items() if k in FOOT_SPACE_KWARGS}
     robot = {k: v for k, v in kwargs.items() if k not in FOOT_SPACE_KWARGS}
     return FootSpaceCPG(Go1Env(**robot), **layer)
+
+
+# ---------------------------------------------------------------------------- vector env
+from cpg_env.cpg import BatchCPG  # noqa: E402  (below the single env, which it mirrors)
+from cpg_env.vector import RobotVectorEnv, _num_threads  # noqa: E402
+
+
+class FootSpaceVectorEnv(RobotVectorEnv):
+    """``cpg_env/Go1Foot-v0`` as a native vector env: one :class:`~cpg_env.BatchCPG` of 4
+    oscillators per env, the foot trajectories and the legs' IK of every physics step of every
+    env in one array expression each, the Go1's physics on the batched backend.
+
+    Env ``i`` equals ``gymnasium.make("cpg_env/Go1Foot-v0", **kwargs)`` reset with ``seed +
+    i``: servo targets and physics bit for bit, observations, rewards and info to rounding.
+    Takes the keywords of that id plus ``num_threads`` (physics threads; 0: every core).
+
+    Example:
+        >>> import gymnasium as gym, cpg_env
+        >>> envs = gym.make_vec("cpg_env/Go1Foot-v0", num_envs=3)
+        >>> obs, info = envs.reset(seed=0)
+        >>> obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        >>> obs.shape, info["foot_target"].shape
+        ((3, 68), (3, 10, 4, 3))
+    """
+
+    def __init__(self, num_envs: int, max_episode_steps: int | None = None, **kwargs: Any):
+        from cpg_env.robots import ROBOTS
+
+        num_threads = _num_threads(kwargs)
+        layer = make_go1_foot(**kwargs)
+        super().__init__(ROBOTS["Go1"], layer, num_envs, max_episode_steps, num_threads)
+        self.layer = layer
+        single = layer.cpg
+        self.cpg = BatchCPG(
+            single.n, R=1.0, omega=0.0, mu=single.mu, a=single.a, b=single.b, dt=single.dt,
+            coupling=single.pairs, batch_size=self.num_envs, exact=True,
+        )  # fmt: skip
+        self._inputs = np.broadcast_to(layer.u_reset, (self.num_envs, layer.u0.size)).copy()
+        self.cpg.set_inputs(self._inputs)
+        self._states = np.zeros((self.num_envs, self.frame_skip, 5 * single.n))
+        self._ctrl = np.zeros((self.num_envs, self.frame_skip, self.robot.model.nu))
+        self._targets = np.zeros((self.num_envs, self.frame_skip, single.n, 3))
+        self._projected = np.zeros(self.num_envs, dtype=np.int64)
+
+    def _commands(self, actions: np.ndarray) -> FloatArray:
+        layer, n = self.layer, self.cpg.n
+        clipped = np.minimum(np.maximum(actions.astype(np.float64, copy=False), -1.0), 1.0)
+        self._inputs[:] = layer.u0 + clipped @ layer.U
+        self.cpg.set_inputs(self._inputs, validate=False)
+        # (as the single env's rollout: the phases and amplitudes bit for bit)
+        self._states = self.cpg.rollout_states(self.frame_skip).transpose(1, 0, 2)
+        theta, r = self._states[..., :n], self._states[..., n : 2 * n]
+        self._targets = layer.trajectory.targets(r, theta, layer.legs.hip)
+        q, projected = layer.legs.ik(self._targets)
+        self._ctrl[:, :, layer.servos] = q.reshape(self.num_envs, self.frame_skip, -1)
+        self._projected = projected.sum(axis=(1, 2))
+        return self._ctrl
+
+    def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
+        return np.zeros(self.num_envs)  # the Go1's task charges the applied torques itself
+
+    def _cpg_state(self, state: FloatArray) -> FloatArray:
+        n = self.cpg.n
+        return np.concatenate([state[:, :n], state[:, n : 2 * n], state[:, 3 * n : 4 * n]], 1)
+
+    def _finish_step(
+        self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        info["ik_projected"] = self._projected.copy()
+        info["foot_target"] = self._targets
+        info["actuator_force"] = force.copy()
+        info["cpg_state"] = self._cpg_state(self._states[:, -1])
+        return obs, reward
+
+    def _draw_extra(self, rng: np.random.Generator) -> FloatArray | None:
+        return self.layer.draw_phase(rng)
+
+    def _reset_extra(self, rows: Any, extra: list[FloatArray | None]) -> None:
+        self._inputs[rows] = self.layer.u_reset
+        self.cpg.set_inputs(self._inputs, validate=False)
+        self.cpg.reset(np.array(extra), rows=rows)
+
+    def _observation(self, obs: FloatArray) -> FloatArray:
+        state, n = self.cpg.state, self.cpg.n
+        scaled = np.concatenate([state[:, n : 2 * n], state[:, 3 * n : 4 * n]], 1)
+        scaled *= self.layer.feature_scale
+        theta = state[:, :n]
+        return np.concatenate([obs, scaled, np.sin(theta), np.cos(theta)], axis=1)
+
+    def _extra_reset_info(self, info: dict[str, Any]) -> None:
+        info["cpg_state"] = self._cpg_state(self.cpg.state)
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        arrays = super().state_arrays()
+        arrays.update({f"cpg.{k}": v for k, v in self.cpg.state_arrays().items()})
+        arrays["inputs"] = self._inputs.copy()
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        super().load_state_arrays(arrays)
+        self.cpg.load_state_arrays({k[4:]: v for k, v in arrays.items() if k.startswith("cpg.")})
+        self._inputs[...] = arrays["inputs"]
+
+
+def make_go1_foot_vec(num_envs: int = 1, **kwargs: Any) -> FootSpaceVectorEnv:
+    """``vector_entry_point`` of ``cpg_env/Go1Foot-v0``."""
+    return FootSpaceVectorEnv(num_envs, **kwargs)

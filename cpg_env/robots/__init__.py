@@ -152,10 +152,14 @@ ROBOTS: dict[str, Robot] = {
     )
 }
 
-# The foot-space CPG's ids (cpg_env.foot_space): entry point and episode length each; no raw
-# twin of their own, no native vector env.
-FOOT_SPACE_IDS: Mapping[str, tuple[str, int]] = {
-    "cpg_env/Go1Foot-v0": ("cpg_env.foot_space:make_go1_foot", 1000),
+# The foot-space CPG's ids (cpg_env.foot_space): entry point, native vector env's entry point
+# and episode length each; no raw twin of their own (the Go1's is Go1Raw-v0).
+FOOT_SPACE_IDS: Mapping[str, tuple[str, str, int]] = {
+    "cpg_env/Go1Foot-v0": (
+        "cpg_env.foot_space:make_go1_foot",
+        "cpg_env.foot_space:make_go1_foot_vec",
+        1000,
+    ),
 }
 
 

@@ -106,7 +106,7 @@ def test_generator_text_round_trip_and_refusal():
         generator_from_text('{"bit_generator": "os.system"}')
 
 
-@pytest.mark.parametrize("env_id", (*cpg_env.ENV_IDS, *cpg_env.RAW_ENV_IDS))
+@pytest.mark.parametrize("env_id", IDS)
 def test_a_restored_vector_env_continues_bit_for_bit(env_id):
     rng = np.random.default_rng(1)
     envs = gym.make_vec(env_id, num_envs=3, num_threads=1)

@@ -18,7 +18,8 @@ import cpg_env
 from cpg_env import CPG, ENV_IDS, RAW_ENV_IDS, BatchCPG
 from cpg_env.vector import CPGVectorEnv, RawVectorEnv
 
-ALL_IDS = ENV_IDS + RAW_ENV_IDS
+FOOT_IDS = tuple(cpg_env.robots.FOOT_SPACE_IDS)
+ALL_IDS = ENV_IDS + RAW_ENV_IDS + FOOT_IDS
 ROUNDING = 1e-12
 
 
@@ -215,6 +216,12 @@ def test_exact_batch_cpg_rows_are_single_cpgs_bit_for_bit():
             singles[row].reset(phi, at_rest=True)
             batch.reset(phi[None], at_rest=True, rows=[row])
     np.testing.assert_allclose(batch.state, np.vstack([c.state for c in singles]), atol=1e-12)
+    # the whole states of a rollout (what the foot-space CPG reads): phases, amplitudes and
+    # offsets bit for bit, their rates to rounding
+    states = batch.rollout_states(4)
+    expected = np.stack([cpg.rollout_states(4) for cpg in singles], axis=1)
+    np.testing.assert_array_equal(states[..., : 3 * n], expected[..., : 3 * n])
+    np.testing.assert_allclose(states, expected, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.slow
@@ -258,13 +265,15 @@ def test_each_robots_task_lives_beside_its_env():
 
 
 def test_registry_covers_every_id():
-    for env_id in ALL_IDS:
+    for env_id in ENV_IDS + RAW_ENV_IDS:
         spec = gym.spec(env_id)
         assert (
             spec.vector_entry_point
             == f"cpg_env.vector:make_{'raw' if 'Raw' in env_id else 'cpg'}_vec"
         )
-    assert set(cpg_env.ENV_IDS) | set(cpg_env.RAW_ENV_IDS) == set(ALL_IDS)
+    for env_id, (_, vector_entry, _) in cpg_env.robots.FOOT_SPACE_IDS.items():
+        assert gym.spec(env_id).vector_entry_point == vector_entry
+    assert set(cpg_env.ENV_IDS) | set(cpg_env.RAW_ENV_IDS) | set(FOOT_IDS) == set(ALL_IDS)
 
 
 @pytest.mark.slow
