@@ -310,6 +310,10 @@ def _terrain(env: gym.Env, scene: Any) -> gym.Env:
     return env  # the scene is chosen when the env is made (env_kwargs)
 
 
+def _forward_command(env: gym.Env, speed: Any) -> gym.Env:
+    return env  # the command is fixed when the env is made (env_kwargs)
+
+
 PUSH_WHAT = "a push of the torso, every 2 to 4 s at random"
 PERTURBATIONS: dict[str, PerturbationSpec] = {
     "push": PerturbationSpec(5.0, "N s", f"{PUSH_WHAT}, in a random horizontal direction",
@@ -334,6 +338,12 @@ PERTURBATIONS: dict[str, PerturbationSpec] = {
     "terrain": PerturbationSpec("rough", "scene", "the rough-terrain scene (the Go1's)",
                                 _terrain, choices=("rough",),
                                 env_kwargs=lambda scene: {"scene": scene}),
+    # Not a disturbance but a test condition, combined with one (CPG-RL's payload test is at a
+    # fixed forward speed): every episode's command (value, 0, 0) instead of a random one.
+    "forward_command": PerturbationSpec(0.5, "m/s", "every episode commands value m/s straight "
+                                        "ahead (the Go1's task; no random command)",
+                                        _forward_command,
+                                        env_kwargs=lambda speed: {"command": (speed, 0.0, 0.0)}),
 }  # fmt: skip
 
 
@@ -427,12 +437,14 @@ def make_env(
     try:
         env = gym.make(env_id, **kwargs)
     except ValueError as err:
-        asked = [p.label for p in perturbations if p.spec.env_kwargs is not None]
-        if not asked or "scene" not in str(err):
+        asked = [p for p in perturbations if p.spec.env_kwargs is not None]
+        words = sorted({w for p in asked for w in p.spec.env_kwargs(p.value)})  # type: ignore[misc]
+        if not words or not any(w in str(err) for w in words):
             raise
         raise PerturbationError(
-            f"{', '.join(asked)}: {env_id} has no terrain scene (a 'scene' keyword); the "
-            f"Go1's ids have one: {', '.join(_terrain_ids())}"
+            f"{', '.join(p.label for p in asked)}: {env_id} takes no "
+            f"{' or '.join(repr(w) for w in words)} keyword; the Go1's ids do: "
+            f"{', '.join(_terrain_ids())}"
         ) from None
     for p in perturbations:
         env = p.spec.build(env, p.value)

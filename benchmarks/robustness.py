@@ -58,10 +58,12 @@ KEYS = (  # (JSON key, table header, format)
 
 
 class Arm:
-    """A policy to sweep: its name on disk, its label in the figure, whether it acts open loop."""
+    """A policy to sweep: its name on disk, its label, whether it acts open loop, and its group
+    (the runs of one env id, one line and one table row per point)."""
 
-    def __init__(self, key: str, label: str, constant: bool, load: Any) -> None:
+    def __init__(self, key: str, label: str, constant: bool, load: Any, group: str = "") -> None:
         self.key, self.label, self.constant, self._load = key, label, constant, load
+        self.group = group or label
 
     def agent(self) -> Any:
         return self._load()
@@ -98,7 +100,7 @@ def arms(args: argparse.Namespace) -> list[Arm]:
 
         env_id = load_run_config(run_dir)["env_id"]
         out.append(Arm(f"run_{run_dir.name}", f"{_stem(env_id)} ({run_dir.name})", False,
-                       lambda d=run_dir: load_agent(d)))  # fmt: skip
+                       lambda d=run_dir: load_agent(d), f"{_stem(env_id)} trained"))  # fmt: skip
     for env_id in args.open_loop:
         out.append(Arm(f"open_loop_{_stem(env_id)}", f"{_stem(env_id)} open loop", True,
                        lambda e=env_id: _open_loop(e)))  # fmt: skip
@@ -132,7 +134,9 @@ def run(args: argparse.Namespace) -> None:
                 agent = arm.agent()
             changes = () if p is None else (p,)
             result = evaluate(agent, args.episodes, args.seed, perturbations=changes)
-            result["arm"] = {"key": arm.key, "label": arm.label, "open_loop": arm.constant}
+            result["arm"] = {
+                "key": arm.key, "label": arm.label, "open_loop": arm.constant, "group": arm.group,
+            }  # fmt: skip
             path.write_text(json.dumps(result, indent=2))
             print(f"{arm.key:>28} {stem:>24}: " + row(result), flush=True)
 
@@ -148,6 +152,20 @@ def load(out: Path) -> dict[str, dict[str, dict[str, Any]]]:
         arm, stem = path.stem.split("__", 1)
         found.setdefault(arm, {})[stem] = json.loads(path.read_text())
     return found
+
+
+def groups(found: dict[str, dict[str, dict[str, Any]]]) -> dict[str, list[dict[str, Any]]]:
+    """The arms' results by group (the seeds of one env id's trained runs), in file order."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for results in found.values():
+        arm = next(iter(results.values()))["arm"]
+        out.setdefault(arm.get("group", arm["label"]), []).append(results)
+    return out
+
+
+def mean_over(members: list[dict[str, Any]], key: str) -> float:
+    """The mean of one number over the runs of a group (each run's own mean)."""
+    return float(np.mean([m.get(key, float("nan")) for m in members]))
 
 
 def curve(results: dict[str, dict[str, Any]], name: str) -> tuple[list[Any], list[float]]:
@@ -169,21 +187,30 @@ def figure(found: dict[str, dict[str, dict[str, Any]]], path: Path, title: str) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    grouped = groups(found)
     names = [n for n in SWEEP if any(len(curve(r, n)[0]) > 1 for r in found.values())]
     cols = min(4, len(names))
     rows = -(-len(names) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.9 * rows), dpi=110,
                              sharey=True, squeeze=False, layout="constrained")  # fmt: skip
     for ax, name in zip(axes.flat, names, strict=False):
-        for k, results in enumerate(found.values()):
-            sizes, falls = curve(results, name)
-            label = next(iter(results.values()))["arm"]["label"]
+        for k, (group, members) in enumerate(grouped.items()):
+            curves = [curve(results, name) for results in members]
+            sizes = curves[0][0]
+            if any(c[0] != sizes for c in curves):
+                raise ValueError(f"the runs of {group} were swept at different {name} sizes")
+            falls = np.array([c[1] for c in curves])
             xs = list(range(len(sizes))) if name == "terrain" else sizes
+            label = group if len(members) == 1 else f"{group} ({len(members)} runs)"
             # markers shrink arm by arm, so that lines on top of one another all show
-            ax.plot(xs, falls, marker="os^vD"[k % 5], ms=9 - 2 * (k % 3), lw=2.5 - 0.6 * (k % 3),
-                    color=f"C{k}", mfc="none" if k % 2 else f"C{k}", label=label)  # fmt: skip
-            if name == "friction" and "nominal" in results:
-                ax.axhline(results["nominal"]["fall_rate"], color=f"C{k}", lw=0.8, ls=":")
+            ax.plot(xs, falls.mean(axis=0), marker="os^vD"[k % 5], ms=9 - 2 * (k % 3),
+                    lw=2.5 - 0.6 * (k % 3), color=f"C{k}", mfc="none" if k % 2 else f"C{k}",
+                    label=label)  # fmt: skip
+            if len(members) > 1:  # the runs' spread: lowest to highest
+                ax.fill_between(xs, falls.min(axis=0), falls.max(axis=0), color=f"C{k}", alpha=0.15)
+            if name == "friction" and all("nominal" in r for r in members):
+                nominal = np.mean([r["nominal"]["fall_rate"] for r in members])
+                ax.axhline(nominal, color=f"C{k}", lw=0.8, ls=":")
         if name == "terrain":
             ax.set_xticks([0, 1], list(SWEEP["terrain"]))
         spec = PERTURBATIONS[name]
@@ -204,18 +231,18 @@ def figure(found: dict[str, dict[str, dict[str, Any]]], path: Path, title: str) 
 
 
 def markdown(found: dict[str, dict[str, dict[str, Any]]]) -> str:
-    """One table row per (arm, point): what docs/robustness.md shows."""
-    lines = ["| arm | perturbation | " + " | ".join(h for _, h, _ in KEYS) + " |"]
-    lines.append("|---" * (len(KEYS) + 2) + "|")
-    for results in found.values():
-        label = next(iter(results.values()))["arm"]["label"]
-        order = ["nominal"] + [
-            Perturbation(n, v).label for n, sizes in SWEEP.items() for v in sizes[1:]
-        ]
-        for stem in (s for s in order if s in results):
-            r = results[stem]
-            cells = [f"{r.get(k, float('nan')):{f}}" for k, _, f in KEYS]
-            lines.append(f"| {label} | {stem} | " + " | ".join(cells) + " |")
+    """One table row per (group, point), each number the mean over the group's runs: what
+    docs/robustness.md shows."""
+    lines = ["| arm | runs | perturbation | " + " | ".join(h for _, h, _ in KEYS) + " |"]
+    lines.append("|---" * (len(KEYS) + 3) + "|")
+    order = ["nominal"] + [
+        Perturbation(n, v).label for n, sizes in SWEEP.items() for v in sizes[1:]
+    ]
+    for group, members in groups(found).items():
+        for stem in (s for s in order if all(s in r for r in members)):
+            points = [r[stem] for r in members]
+            cells = [f"{mean_over(points, k):{f}}" for k, _, f in KEYS]
+            lines.append(f"| {group} | {len(members)} | {stem} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

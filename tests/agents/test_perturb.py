@@ -274,8 +274,9 @@ def test_rough_terrain_puts_the_go1_on_playgrounds_height_field():
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("paylod=0.5", "unknown perturbation 'paylod'; valid: friction, latency, motor, noise, "
-         "payload, push, push_lateral, push_longitudinal, terrain (as NAME or NAME=VALUE)"),
+        ("paylod=0.5", "unknown perturbation 'paylod'; valid: forward_command, friction, "
+         "latency, motor, noise, payload, push, push_lateral, push_longitudinal, terrain (as "
+         "NAME or NAME=VALUE)"),
         ("payload=-0.1", "payload must be a number >= 0 (fraction of the torso's mass), got "
          "'-0.1'"),
         ("friction=0", "friction must be a number > 0 (sliding friction coefficient), got '0'"),
@@ -295,9 +296,11 @@ def test_bad_names_and_values_give_one_line(text, message):
     [
         ("cpg_env/Go1-v0", ["latency=30"], "latency must be a whole number of cpg_env/Go1-v0's "
          "env steps of 20 ms (0, 20, 40, ...), got 30 ms"),
-        ("cpg_env/Ant-v0", ["terrain"], "terrain=rough: cpg_env/Ant-v0 has no terrain scene (a "
-         "'scene' keyword); the Go1's ids have one: cpg_env/Go1-v0, cpg_env/Go1Raw-v0, "
-         "cpg_env/Go1Foot-v0"),
+        ("cpg_env/Ant-v0", ["terrain"], "terrain=rough: cpg_env/Ant-v0 takes no 'scene' keyword; "
+         "the Go1's ids do: cpg_env/Go1-v0, cpg_env/Go1Raw-v0, cpg_env/Go1Foot-v0"),
+        ("cpg_env/Swimmer-v0", ["forward_command=0.5"], "forward_command=0.5: "
+         "cpg_env/Swimmer-v0 takes no 'command' keyword; the Go1's ids do: cpg_env/Go1-v0, "
+         "cpg_env/Go1Raw-v0, cpg_env/Go1Foot-v0"),
         ("cpg_env/Go1-v0", ["payload", "payload=1"], "each perturbation may be given once, got "
          "payload twice"),
     ],
@@ -315,6 +318,15 @@ def test_every_default_parses_and_builds_on_the_go1():
         env = perturbed("cpg_env/Go1-v0", name)
         env.reset(seed=0)
         env.step(env.action_space.sample())
+
+
+def test_forward_command_fixes_every_episodes_command():
+    env = perturbed("cpg_env/Go1Foot-v0", "forward_command=0.7")
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        np.testing.assert_array_equal(info["command"], [0.7, 0.0, 0.0])
+    _, info = perturbed("cpg_env/Go1Foot-v0").reset(seed=0)
+    assert not np.array_equal(info["command"], [0.7, 0.0, 0.0])  # random without it
 
 
 def test_the_foot_space_id_reports_the_joint_power_that_evaluate_needs():
