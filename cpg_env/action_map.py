@@ -29,12 +29,25 @@ __all__ = [
     "ActionMap",
     "actuator_kinds",
     "channel_actuators",
+    "force_cost",
 ]
 
 FloatArray = NDArray[np.float64]
 
 MODES = ("position", "torque")
 PARAMETERS = ("amplitude", "frequency", "phase_shift", "offset")
+
+
+def force_cost(weight: float, forces: FloatArray) -> FloatArray:
+    """The CPG robots' control cost: ``weight`` times the mean over an env step's physics steps
+    of the sum of squared actuator forces, of ``forces`` ``(..., frame_skip, nu)`` (in the raw
+    action's unit, so a CPG robot and its raw twin pay for the same thing); shape ``(...)``.
+
+    Example:
+        >>> float(force_cost(0.5, np.array([[1.0, 2.0], [3.0, 0.0]])))   # 0.5 * (5 + 9) / 2
+        3.5
+    """
+    return weight * np.einsum("...kj,...kj->...", forces, forces) / forces.shape[-2]
 
 
 class _Input(NamedTuple):

@@ -27,6 +27,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from cpg_env.action_map import force_cost
 from cpg_env.cpg import BatchCPG
 from cpg_env.physics import FloatArray, IntArray, MujocoBatchBackend, PhysicsBackend
 from cpg_env.robots import ROBOTS, Robot, make_cpg, make_raw
@@ -435,8 +436,7 @@ class CPGVectorEnv(RobotVectorEnv):
     def _finish_step(
         self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        flat = force.reshape(self.num_envs, -1)
-        ctrl_cost = self._ctrl_weight * np.einsum("ij,ij->i", flat, flat) / self.frame_skip
+        ctrl_cost = force_cost(self._ctrl_weight, force)
         info["reward_ctrl"] = -ctrl_cost
         info["actuator_force"] = force.copy()
         info["cpg_output"] = np.ascontiguousarray(self._cpg_output)

@@ -23,6 +23,7 @@ from cpg_env.action_map import (
     ActionMap,
     actuator_kinds,
     channel_actuators,
+    force_cost,
 )
 from cpg_env.cpg import CPG
 from cpg_env.stepping import drive
@@ -276,8 +277,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         self._commands[:] = self.action_map.commands(x)
 
         obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
-        forces = self._forces.ravel()
-        ctrl_cost = self.ctrl_cost_weight * float(forces @ forces) / self._frame_skip
+        ctrl_cost = float(force_cost(self.ctrl_cost_weight, self._forces))
         reward = float(reward) - ctrl_cost
         info["reward_ctrl"] = -ctrl_cost
         info["actuator_force"] = self._forces.copy()
