@@ -3,7 +3,8 @@ each perturbation of :mod:`agents.perturb`, at the sizes of :data:`SWEEP`.
 
     python benchmarks/robustness.py [RUN_DIR ...] [--open-loop ENV_ID ...]
         [--zero-action ENV_ID ...] [--episodes 3] [--seed 10000] [--only NAME ...]
-        [--out benchmarks/results/robustness] [--figure docs/robustness_go1.png] [--plot-only]
+        [--with NAME=VALUE ...] [--out benchmarks/results/robustness]
+        [--figure docs/robustness_go1.png] [--plot-only]
 
 An arm is a trained run, the open-loop CPG of an id (its preset; ``cpg_env/Go1Foot-v0`` its
 ``GO1_FOOT_OPEN_LOOP`` trot), or the zero action of an id (the raw Go1 stands at home). Each
@@ -132,7 +133,7 @@ def run(args: argparse.Namespace) -> None:
                 continue
             if agent is None:
                 agent = arm.agent()
-            changes = () if p is None else (p,)
+            changes = tuple(args.fixed) + (() if p is None else (p,))
             result = evaluate(agent, args.episodes, args.seed, perturbations=changes)
             result["arm"] = {
                 "key": arm.key, "label": arm.label, "open_loop": arm.constant, "group": arm.group,
@@ -279,6 +280,15 @@ def main() -> None:
         help="sweep only these perturbations",
     )
     parser.add_argument(
+        "--with",
+        dest="fixed",
+        action="append",
+        default=[],
+        type=_perturbation,
+        metavar="NAME=VALUE",
+        help="a perturbation applied at every point too (repeatable), e.g. forward_command=0.5",
+    )
+    parser.add_argument(
         "--out",
         type=Path,
         default=ROOT / "benchmarks/results/robustness",
@@ -309,6 +319,15 @@ def main() -> None:
         parser.error(f"no results under {args.out}")
     figure(found, args.figure, args.title)
     print(markdown(found))
+
+
+def _perturbation(text: str) -> Perturbation:
+    from agents.perturb import PerturbationError, parse_perturbation
+
+    try:
+        return parse_perturbation(text)
+    except PerturbationError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _known_ids() -> list[str]:
