@@ -150,7 +150,7 @@ def load(out: Path) -> dict[str, dict[str, dict[str, Any]]]:
     """``{arm key: {file stem: result}}`` of every JSON under ``out``."""
     found: dict[str, dict[str, dict[str, Any]]] = {}
     for path in sorted(out.glob("*__*.json")):
-        arm, stem = path.stem.split("__", 1)
+        arm, stem = path.stem.rsplit("__", 1)  # run names hold "__" too (go1_raw__s1)
         found.setdefault(arm, {})[stem] = json.loads(path.read_text())
     return found
 
