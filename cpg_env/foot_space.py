@@ -426,7 +426,7 @@ def make_go1_foot(**kwargs: Any) -> FootSpaceCPG:
 
 # ---------------------------------------------------------------------------- vector env
 from cpg_env.cpg import BatchCPG  # noqa: E402  (below the single env, which it mirrors)
-from cpg_env.vector import RobotVectorEnv, _num_threads  # noqa: E402
+from cpg_env.vector import RobotVectorEnv, pop_num_threads  # noqa: E402
 
 
 class FootSpaceVectorEnv(RobotVectorEnv):
@@ -450,7 +450,7 @@ class FootSpaceVectorEnv(RobotVectorEnv):
     def __init__(self, num_envs: int, max_episode_steps: int | None = None, **kwargs: Any):
         from cpg_env.robots import ROBOTS
 
-        num_threads = _num_threads(kwargs)
+        num_threads = pop_num_threads(kwargs)
         layer = make_go1_foot(**kwargs)
         super().__init__(ROBOTS["Go1"], layer, num_envs, max_episode_steps, num_threads)
         self.layer = layer

@@ -344,7 +344,7 @@ class RawVectorEnv(RobotVectorEnv):
     def __init__(
         self, num_envs: int, robot: str, max_episode_steps: int | None = None, **kwargs: Any
     ) -> None:
-        num_threads = _num_threads(kwargs)
+        num_threads = pop_num_threads(kwargs)
         spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
         template = make_raw(robot, **kwargs)
         super().__init__(spec, template, num_envs, max_episode_steps, num_threads)
@@ -391,7 +391,7 @@ class CPGVectorEnv(RobotVectorEnv):
     def __init__(
         self, num_envs: int, robot: str, max_episode_steps: int | None = None, **kwargs: Any
     ) -> None:
-        num_threads = _num_threads(kwargs)
+        num_threads = pop_num_threads(kwargs)
         spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
         template = make_cpg(robot, **kwargs)
         super().__init__(spec, template, num_envs, max_episode_steps, num_threads)
@@ -466,7 +466,9 @@ class CPGVectorEnv(RobotVectorEnv):
         self.cpg.load_state_arrays(_part(arrays, "cpg."))
 
 
-def _num_threads(kwargs: dict[str, Any]) -> int:
+def pop_num_threads(kwargs: dict[str, Any]) -> int:
+    """Take ``num_threads`` (physics threads, 0: every core; checked) out of a vector env's
+    keywords; refuse ``render_mode`` (the native vector env does not render)."""
     value = kwargs.pop("num_threads", 0)
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"num_threads must be an integer >= 0 (0: every core), got {value!r}")
