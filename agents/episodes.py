@@ -17,12 +17,19 @@ import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids that agents name
 from agents import metrics, perturb
-from agents.config import registry_id
+from agents.config import EVAL_SEED, registry_id
 from agents.errors import ConfigError
 from agents.plots import plot_episode
 from agents.protocols import Policy
 
-__all__ = ["evaluate", "force_limits", "render_kwargs", "run_episode", "summarise"]
+__all__ = [
+    "evaluate",
+    "force_limits",
+    "periodic_evaluation",
+    "render_kwargs",
+    "run_episode",
+    "summarise",
+]
 
 TRACK_CAMERA = "track"  # the robots' camera that follows the torso (mode trackcom)
 EPISODE_KEYS = (
@@ -255,3 +262,13 @@ def summarise(
         **{f"mean_{key}": mean(key) for key in TRACKING_KEYS if key in results[0]},
         "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
     }
+
+
+def periodic_evaluation(agent: Policy, config: dict[str, Any]) -> tuple[list[float], list[int]]:
+    """The periodic evaluation of a run during training, for either backend: the config's
+    ``eval.episodes`` deterministic episodes of :func:`evaluate` (seeds from the config's seed
+    + :data:`~agents.config.EVAL_SEED`, the same at every evaluation); their returns and
+    lengths."""
+    result = evaluate(agent, config["eval"]["episodes"], config["seed"] + EVAL_SEED)
+    episodes = result["episodes"]
+    return [float(e["return"]) for e in episodes], [int(e["length"]) for e in episodes]

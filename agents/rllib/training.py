@@ -13,8 +13,7 @@ from typing import Any
 import numpy as np
 
 from agents import rundir
-from agents.config import EVAL_SEED
-from agents.episodes import evaluate
+from agents.episodes import periodic_evaluation
 from agents.errors import ConfigError, RunError
 from agents.interrupt import StopRequest
 from agents.progress import ProgressLines, progress_mode
@@ -26,16 +25,7 @@ from agents.rllib.schema import ppo_config
 from agents.rundir import load_run_config
 from agents.threads import set_torch_threads
 
-__all__ = ["periodic_evaluation", "resume_run", "start_run"]
-
-
-def periodic_evaluation(agent: RLlibAgent, config: dict[str, Any]) -> tuple[list[float], list[int]]:
-    """Deterministic episodes of the periodic evaluation (seeds from the config's +
-    :data:`~agents.config.EVAL_SEED`), run by the one evaluation loop (agents.episodes):
-    their returns and lengths."""
-    result = evaluate(agent, config["eval"]["episodes"], config["seed"] + EVAL_SEED)
-    episodes = result["episodes"]
-    return [float(e["return"]) for e in episodes], [int(e["length"]) for e in episodes]
+__all__ = ["resume_run", "start_run"]
 
 
 class _Run:

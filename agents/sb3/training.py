@@ -21,20 +21,19 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 from agents import rundir
-from agents.config import EVAL_SEED
 from agents.errors import ConfigError, SnapshotError
 from agents.interrupt import StopRequest, deferred_signals
 from agents.progress import DEFAULT_EVERY_S, ProgressLines, progress_mode
 from agents.protocols import RunSummary
 from agents.rundir import Snapshot, load_run_config, write_config
 from agents.sb3 import checkpoint, rollout_state
-from agents.sb3.envs import make_eval_env, make_training_env
+from agents.sb3.envs import make_training_env
 from agents.sb3.model import make_model
 from agents.threads import set_torch_threads
 
@@ -82,7 +81,7 @@ class PrintProgress(BaseCallback):
     """A :class:`~agents.progress.ProgressLines` line after each rollout that is due: the
     progress bar's information where output is not a terminal."""
 
-    def __init__(self, total: int, evaluation: EvalCallback, every_s: float) -> None:
+    def __init__(self, total: int, evaluation: GridEval, every_s: float) -> None:
         super().__init__()
         self.total, self.evaluation, self.every_s = total, evaluation, every_s
         self.lines: ProgressLines | None = None
@@ -204,26 +203,23 @@ def _manifest_entry(path: Path, key: str, default: Any) -> Any:
         return default
 
 
-class GridEval(EvalCallback):
-    """SB3's EvalCallback at every multiple of ``eval.freq`` env steps (absolute steps, so a
-    resumed run stays on the grid), each on the same seeded episodes, writing
-    ``eval/evaluations.npz`` atomically and the best model as the snapshot ``best_model/``
-    (its score in the manifest)."""
+class GridEval(BaseCallback):
+    """The periodic evaluation at every multiple of ``eval.freq`` env steps (absolute steps,
+    so a resumed run stays on the grid): the one evaluation loop of agents.evaluate and the
+    benchmarks (:func:`agents.episodes.periodic_evaluation`, the same seeded episodes each
+    time) on the policy as it is, with the training statistics as they are. Writes
+    ``eval/evaluations.npz`` atomically, in SB3's EvalCallback layout (``timesteps``,
+    ``results``, ``ep_lengths``), ``eval/mean_reward`` to TensorBoard, and the best model as the
+    snapshot ``best_model/`` (its score in the manifest)."""
 
     def __init__(self, config: dict[str, Any], run_dir: Path, keeper: RunKeeper) -> None:
-        self.eval_seed = config["seed"] + EVAL_SEED
-        super().__init__(
-            make_eval_env(config, seed=self.eval_seed),
-            n_eval_episodes=config["eval"]["episodes"],
-            eval_freq=1,  # gated by _on_step
-            log_path=str(run_dir / "eval"),
-            deterministic=True,
-            verbose=0,
-        )
-        self.freq, self.keeper, self.run_dir = config["eval"]["freq"], keeper, run_dir
-        self.final = run_dir / "eval" / EVALUATIONS
-        # np.savez writes here, then the file is renamed over the log: never half a log.
-        self.log_path = str(self.final.with_name(f".evaluations{rundir.TMP}{id(self)}.npz"))
+        super().__init__()
+        self.config, self.freq, self.keeper = config, config["eval"]["freq"], keeper
+        self.run_dir, self.final = run_dir, run_dir / "eval" / EVALUATIONS
+        self.evaluations_timesteps: list[int] = []
+        self.evaluations_results: list[list[float]] = []
+        self.evaluations_length: list[list[int]] = []
+        self.best_mean_reward = -np.inf
 
     def resume(self, log: tuple[list[Any], list[Any], list[Any]], best: float | None) -> None:
         """Continue the evaluation log (cut back to the snapshot) and its best score."""
@@ -240,24 +236,40 @@ class GridEval(EvalCallback):
             or self.num_timesteps // self.freq <= (self.num_timesteps - n_envs) // self.freq
         ):
             return True
-        best = self.best_mean_reward
-        # Every evaluation plays the same episodes, whatever ran before (a resumed run's
-        # evaluations equal those of the run that never stopped).
-        self.eval_env.seed(self.eval_seed)
-        result = super()._on_step()
-        written = Path(str(self.log_path))
-        if written.is_file():
+        from agents.episodes import periodic_evaluation
+        from agents.sb3.agent import Agent
+
+        assert isinstance(self.model, PPO)
+        agent = Agent(self.model, self.model.get_vec_normalize_env(), self.config)
+        returns, lengths = periodic_evaluation(agent, self.config)
+        self.evaluations_timesteps.append(int(self.num_timesteps))
+        self.evaluations_results.append(returns)
+        self.evaluations_length.append(lengths)
+        self.final.parent.mkdir(parents=True, exist_ok=True)
+        with deferred_signals():
+            rundir.atomic_write(self.final, _npz_log(self.evaluations_timesteps,
+                                                     self.evaluations_results,
+                                                     self.evaluations_length))  # fmt: skip
+        mean = float(np.mean(returns))
+        self.logger.record("eval/mean_reward", mean)
+        self.logger.record("eval/mean_ep_length", float(np.mean(lengths)))
+        self.logger.dump(self.num_timesteps)
+        if mean > self.best_mean_reward:
+            self.best_mean_reward = mean
             with deferred_signals():
-                rundir.atomic_write(self.final, written.read_bytes())
-                written.unlink()
-        if self.best_mean_reward > best:
-            with deferred_signals():
-                checkpoint.save(
-                    self.model, self.run_dir / rundir.BEST,
-                    info={"mean_reward": float(self.best_mean_reward)},
-                )  # fmt: skip
+                checkpoint.save(self.model, self.run_dir / rundir.BEST, info={"mean_reward": mean})
         self.keeper.evaluated = True
-        return result
+        return True
+
+
+def _npz_log(timesteps: list[int], results: list[Any], lengths: list[Any]) -> bytes:
+    """The evaluation log as the bytes of an .npz file."""
+    import io
+
+    buffer = io.BytesIO()
+    np.savez(buffer, timesteps=np.array(timesteps, dtype=np.int64), results=np.array(results),
+             ep_lengths=np.array(lengths))  # fmt: skip
+    return buffer.getvalue()
 
 
 EVALUATIONS = "evaluations.npz"
@@ -290,10 +302,7 @@ def cut_logs(run_dir: Path, steps: int, wall_time: float | None) -> tuple[list[A
     path = run_dir / "eval" / EVALUATIONS
     log = read_evaluations(path, steps)
     if path.is_file():
-        np.savez(tmp := path.with_name(f".evaluations{rundir.TMP}cut.npz"), timesteps=log[0],
-                 results=np.array(log[1]), ep_lengths=np.array(log[2]))  # fmt: skip
-        rundir.atomic_write(path, tmp.read_bytes())
-        tmp.unlink()
+        rundir.atomic_write(path, _npz_log(log[0], log[1], log[2]))
     if wall_time is not None:
         for csv in sorted((run_dir / "monitor").glob("*.monitor.csv")):
             rundir.atomic_write(csv, _cut_monitor(csv.read_text(), wall_time))
@@ -554,7 +563,6 @@ def _learn(
         model.logger.close()
         if venv is not None:
             venv.close()
-        evaluation.eval_env.close()
     if keeper.diverged_at is not None:
         raise ConfigError(
             f"training diverged: a policy parameter turned NaN or infinite in the update before "
