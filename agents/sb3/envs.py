@@ -1,8 +1,8 @@
 """The Stable-Baselines3 envs of a config: vectorised and seeded for training (Gymnasium's
 envs in SB3's DummyVecEnv or SubprocVecEnv, or ``vec_env: batched``: the native vector env of
 ``gymnasium.make_vec`` through :class:`~agents.sb3.batched.BatchedVecEnv`, with SB3's
-``VecMonitor``), the periodic evaluation's, VecNormalize, and the spaces-only env a trained
-agent is rebuilt on."""
+``VecMonitor``), a frozen one for SB3's evaluation tools, VecNormalize, and the spaces-only
+env a trained agent is rebuilt on."""
 
 from __future__ import annotations
 
@@ -99,7 +99,9 @@ def make_batched_env(
 
 
 def make_eval_env(config: dict[str, Any], seed: int) -> VecEnv:
-    """One env for periodic evaluation, normalised like training but frozen."""
+    """One env for SB3's own evaluation tools (``evaluate_policy``, ``EvalCallback``),
+    normalised like training but frozen. Training's periodic evaluation does not use it: it
+    runs agents.episodes, as agents.evaluate does."""
     venv: VecEnv
     if config["vec_env"] == "batched":
         # The same wrapper layers as training (VecMonitor under VecNormalize), which
