@@ -8,6 +8,7 @@ benchmarks. Renders an episode's frames (video) and plots its traces (agents.plo
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids that agents name
 from agents import metrics, perturb
+from agents.commands import SuiteEntry
 from agents.config import EVAL_SEED, registry_id
 from agents.errors import ConfigError
 from agents.plots import plot_episode
@@ -100,9 +102,13 @@ def run_episode(
     seed: int,
     deterministic: bool,
     recorder: Recorder | None = None,
+    *,
+    options: dict[str, Any] | None = None,
+    max_steps: int | None = None,
 ) -> dict[str, Any]:
-    """One episode; returns its numbers and, for plots, its command and joint traces."""
-    obs, info = env.reset(seed=seed)
+    """One episode (reset with ``options``, at most ``max_steps`` env steps); returns its
+    numbers and, for plots, its command and joint traces."""
+    obs, info = env.reset(seed=seed, options=options)
     robot: Any = env.unwrapped
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
@@ -116,7 +122,7 @@ def run_episode(
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
         total += float(reward)
         length += 1
-        done = terminated or truncated
+        done = terminated or truncated or length == max_steps
         speeds.append(info.get("x_velocity", np.nan))
         if commanded:
             path += float(np.linalg.norm(data.qpos[:2] - position))
@@ -195,8 +201,15 @@ def evaluate(
     camera: str | None = None,
     video_frames: int | None = None,
     perturbations: tuple[perturb.Perturbation, ...] = (),
+    suite: Sequence[SuiteEntry] | None = None,
+    episode_steps: int | None = None,
 ) -> dict[str, Any]:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results.
+
+    ``suite`` (a commanded robot's, :func:`agents.commands.command_suite`) replaces
+    ``episodes``: one episode per entry, its command held (or the task's own), each row
+    labelled, and ``"suite"`` lists the rows' tracking errors. ``episode_steps`` ends every
+    episode after that many env steps (a truncation, not a fall).
 
     ``video``: an MP4 of the first ``video_frames`` env steps of the first episode (default
     all of it), rendered headless from ``camera`` (default the robot's tracking camera).
@@ -216,11 +229,17 @@ def evaluate(
     if video is not None:
         limit = video_frames or (env.spec.max_episode_steps if env.spec else None) or 1000
         recorder = Recorder(limit)
+    entries: Sequence[SuiteEntry | None] = [None] * episodes if suite is None else suite
     try:
-        results = [
-            run_episode(env, agent, seed + k, deterministic, recorder if k == 0 else None)
-            for k in range(episodes)
-        ]
+        results = []
+        for k, entry in enumerate(entries):
+            options = None if entry is None or entry.command is None else {"command": entry.command}
+            result = run_episode(env, agent, seed + k, deterministic,
+                                 recorder if k == 0 else None, options=options,
+                                 max_steps=episode_steps)  # fmt: skip
+            if entry is not None:
+                result = {"label": entry.label, **result}
+            results.append(result)
     finally:
         if recorder is not None:
             recorder.close()
@@ -235,8 +254,14 @@ def evaluate(
         plot_episode(results[0]["_trace"], env, plot, names)
     env.close()
     summary = summarise(agent.env_id, deterministic, seed, results)
-    episodes = summary.pop("episodes")  # stays last
-    return {**summary, "perturbations": [p.record() for p in perturbations], "episodes": episodes}
+    rows = summary.pop("episodes")  # stays last
+    if suite is not None:
+        summary["suite"] = [
+            {"label": r["label"], "command": None if e.command is None else list(e.command),
+             **{key: r.get(key) for key in ("fell", *TRACKING_KEYS)}}
+            for r, e in zip(rows, suite, strict=True)
+        ]  # fmt: skip
+    return {**summary, "perturbations": [p.record() for p in perturbations], "episodes": rows}
 
 
 def summarise(

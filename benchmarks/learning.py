@@ -39,6 +39,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.commands import command_suite
 from benchmarks.maintenance import pin, restamp
 from benchmarks.report import write_report
 from benchmarks.studies import (
@@ -50,6 +51,7 @@ from benchmarks.studies import (
     RESULTS,
     ROBOT_KEYS,
     ROOT,
+    SUITE_STEPS,
     TUNING_SEED,
     append,
     config_sha,
@@ -61,6 +63,7 @@ from benchmarks.studies import (
     sync_tuning_log,
     variant_config,
     variant_spec,
+    variant_suite,
 )
 
 __all__ = ["main", "run_job", "write_final"]
@@ -89,6 +92,9 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
 
     arm, overrides = variant_spec(robot, variant)
     config = variant_config(robot, variant, seed, checkpoints[-1])
+    suite: dict[str, Any] = {}
+    if variant_suite(robot, variant):
+        suite = {"suite": command_suite(), "episode_steps": SUITE_STEPS}
     sha = config_sha(config)
     path = results_path(out, robot, variant, seed)
     current = [r for r in read_results(path) if r.get("config_sha") == sha]
@@ -112,13 +118,19 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
             print(f"{robot} {variant} s{seed}: run is past {checkpoint}; skipped", flush=True)
             continue
         wall += summary["wall_time_s"]
-        result = evaluate(load_agent(run_dir), episodes=episodes, seed=EVAL_SEED)
+        result = evaluate(load_agent(run_dir), episodes=episodes, seed=EVAL_SEED, **suite)
         append(path, {
             "robot": robot, "variant": variant, "arm": arm, "seed": seed,
             "checkpoint": checkpoint, "timesteps": summary["timesteps"], "train_wall_s": wall,
             "config_sha": sha, **{k: result[k] for k in RECORD_KEYS if k in result},
         })  # fmt: skip
-        print(f"{robot} {variant} s{seed} {checkpoint}: {result['mean_return']:.1f}", flush=True)
+        tracking = ""
+        if "mean_tracking_error_lin_vel" in result:
+            tracking = (f", planar error {result['mean_tracking_error_lin_vel']:.3f} m/s, yaw "
+                        f"error {result['mean_tracking_error_ang_vel']:.3f} rad/s, falls "
+                        f"{result['fall_rate']:.0%}")  # fmt: skip
+        print(f"{robot} {variant} s{seed} {checkpoint}: {result['mean_return']:.1f}{tracking}",
+              flush=True)  # fmt: skip
     write_final(run_dir, out, episodes, sha)
     if out.name == "tuning":
         log_trial(out.parent / "tuning.jsonl", robot, variant, seed, sha, overrides, path)

@@ -33,7 +33,9 @@ __all__ = [
     "split_run_name",
     "sync_tuning_log",
     "variant_config",
+    "variant_config_file",
     "variant_spec",
+    "variant_suite",
     "writes_docs",
 ]
 
@@ -56,8 +58,10 @@ RECORD_KEYS = (
     "mean_return", "std_return", "mean_length", "mean_forward_speed", "mean_command_change",
     "mean_command_jerk", "mean_smoothness_sm", "mean_max_command_jump", "mean_cost_of_transport",
     "mean_smoothness_sm_above_10hz", "mean_saturated_fraction", "flipped_fraction",
-    "fall_rate", "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel",
+    "fall_rate", "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel", "suite",
 )  # fmt: skip
+# The command suite's episodes last 10 s (500 env steps of the Go1)
+SUITE_STEPS = 500
 
 
 def is_current_final(data: dict[str, Any], sha: str) -> bool:
@@ -87,10 +91,24 @@ def variant_spec(robot: str, variant: str) -> tuple[str, list[str]]:
     return spec["arm"], list(spec.get("set", []))
 
 
+def variant_config_file(robot: str, variant: str) -> Path:
+    """The shipped config a variant changes: ``configs/<robot>_<arm>.yaml``, or the one its
+    ``config`` key names (``configs/<config>.yaml``)."""
+    arm, _ = variant_spec(robot, variant)
+    named = read_variants().get(robot, {}).get(variant, {}).get("config")
+    return ROOT / "configs" / f"{named or f'{robot}_{arm}'}.yaml"
+
+
+def variant_suite(robot: str, variant: str) -> bool:
+    """Whether a variant is evaluated on the command suite (``suite: true``;
+    agents.commands) instead of seeded episodes."""
+    return bool(read_variants().get(robot, {}).get(variant, {}).get("suite", False))
+
+
 def variant_config(robot: str, variant: str, seed: int, total: int) -> dict[str, Any]:
     arm, overrides = variant_spec(robot, variant)
     return load_config(
-        ROOT / "configs" / f"{robot}_{arm}.yaml",
+        variant_config_file(robot, variant),
         [*overrides, f"seed={seed}", f"total_timesteps={total}", *TRAIN_OVERRIDES],
     )
 

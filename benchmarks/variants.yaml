@@ -157,3 +157,15 @@ go1:
   # The foot-space arm with learned step directions per leg (lateral steps and turning, within
   # +-90 degrees of forward; docs/foot_space.md), all else as cpg_foot.
   cpg_foot_steer: {arm: cpg, set: [env_id=cpg_env/Go1Foot-v0, vec_env=batched, "env_kwargs.step_direction={low: -1.5708, high: 1.5708}"]}
+  # Command following (docs/go1.md): all four on Playground's command schedule (commands redrawn
+  # within the episode), evaluated on the command suite (agents.commands: standing, 8 directions
+  # at 0.4 and 0.8 m/s, turns on the spot, 10 random draws; 10 s each).
+  # cmd_raw: the joint-target twin around home; cmd_steer: the steering foot-space arm;
+  # prior_raw: the twin around the command prior's trot; prior_cpg: the foot-space CPG around it.
+  cmd_raw: {arm: raw, suite: true, set: [env_kwargs.command_schedule=playground]}
+  cmd_steer:
+    arm: cpg
+    suite: true
+    set: [env_id=cpg_env/Go1Foot-v0, vec_env=batched, "env_kwargs.step_direction={low: -1.5708, high: 1.5708}", env_kwargs.command_schedule=playground]
+  prior_raw: {arm: raw, config: go1_prior_raw, suite: true}
+  prior_cpg: {arm: cpg, config: go1_prior_cpg, suite: true}

@@ -30,14 +30,17 @@ from cpg_env.legs import Legs
 from cpg_env.stepping import drive
 
 __all__ = [
+    "COMMAND_PRIOR",
     "FOOT_SPACE_KWARGS",
     "GAITS",
     "LEG_COUPLING",
+    "CommandPrior",
     "FootSpaceCPG",
     "FootTrajectory",
 ]
 
 FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * np.pi
 
 QUADRUPED_LEGS = ("FR", "FL", "RR", "RL")
 # Leg phases (rad) of FR, FL, RR, RL, the phase of a leg being where its swing starts. The same
@@ -77,6 +80,13 @@ class FootTrajectory:
         ground_clearance: ``g_c``, the swing foot's highest rise above nominal.
         ground_penetration: ``g_p``, the stance foot's deepest push below nominal.
         nominal_xy: ``(legs, 2)`` foot positions ``(x0, y0)`` relative to the abduction joints.
+        linear_stance: the command prior's stance (:class:`CommandPrior`): in stance
+            (``theta mod 2 pi`` in ``[pi, 2 pi)``) the foot moves along the step at constant
+            speed, ``x = x0 + step_length (r - 1) (3 - 2 theta / pi) cos(psi)`` (and ``y``),
+            instead of ``- step_length (r - 1) cos(theta) cos(psi)``; the swing is unchanged.
+        lift_step: with ``> 0``, the rise and the push of every foot are scaled by
+            ``clip(max over legs of step_length (r - 1) / lift_step, 0, 1)``: with zero steps the
+            feet stay on the ground, so a robot whose steps are zero stands (m).
     """
 
     step_length: float
@@ -84,6 +94,8 @@ class FootTrajectory:
     ground_clearance: float
     ground_penetration: float
     nominal_xy: FloatArray
+    linear_stance: bool = False
+    lift_step: float = 0.0
 
     def targets(
         self,
@@ -97,7 +109,16 @@ class FootTrajectory:
         direction ``psi`` ``(..., legs)``, or None for steps along x."""
         sin = np.sin(theta)
         rise = np.where(sin > 0.0, self.ground_clearance, self.ground_penetration) * sin
-        step = self.step_length * (r - 1.0) * np.cos(theta)
+        if self.linear_stance:
+            phase = np.mod(theta, TWO_PI)
+            # the step's position in [-1, 1]: -cos(theta) in swing, linear in phase in stance
+            along = np.where(phase < np.pi, -np.cos(theta), 3.0 - phase * (2.0 / np.pi))
+            step = -self.step_length * (r - 1.0) * along
+        else:
+            step = self.step_length * (r - 1.0) * np.cos(theta)
+        if self.lift_step > 0.0:
+            half = self.step_length * (r - 1.0).max(axis=-1, keepdims=True)
+            rise = rise * np.clip(half * (1.0 / self.lift_step), 0.0, 1.0)
         out = np.empty((*r.shape, 3))
         if direction is None:
             out[..., 0] = hip[:, 0] + self.nominal_xy[:, 0] - step
@@ -107,6 +128,102 @@ class FootTrajectory:
             out[..., 1] = hip[:, 1] + self.nominal_xy[:, 1] - step * np.sin(direction)
         out[..., 2] = hip[:, 2] - self.body_height + rise
         return out
+
+
+# The command prior's defaults (docs/foot_space.md): a trot at a fixed 3 Hz whose half steps
+# stay inside an ellipse of 0.09 m forward, 0.06 m backward and 0.04 m sideways; the feet lift
+# fully from half steps of 1 cm; the policy's corrections reach 4 cm per half-step component
+# and 1 Hz of frequency.
+COMMAND_PRIOR: Mapping[str, float] = {
+    "frequency": 3.0,
+    "step_forward": 0.09,
+    "step_backward": 0.06,
+    "step_lateral": 0.04,
+    "lift_step": 0.01,
+    "correction_step": 0.04,
+    "correction_frequency": 1.0,
+}
+# The stance's share of a cycle in CPG-RL's trajectory (stance where sin(theta) <= 0).
+DUTY_FACTOR = 0.5
+
+
+@dataclass(frozen=True)
+class CommandPrior:
+    """A gait that follows a velocity command open loop: each leg's half step from the
+    planar velocity that the commanded trunk motion gives at its nominal foot.
+
+    For a command ``(vx, vy, wz)`` (trunk frame; m/s, m/s, rad/s) and a leg whose nominal
+    foot lies at ``(x_i, y_i)`` from the trunk's origin, ``v_i = (vx - wz y_i, vy + wz x_i)``.
+    A stance foot that stays on the ground moves at ``-v_i`` in the trunk frame; with the
+    linear stance of :class:`FootTrajectory` it covers ``2 |h|`` in ``duty / f`` s, so the half
+    step is ``h_i = duty v_i / (2 f)``. All legs' half steps are scaled by one factor
+    ``k <= 1``, the largest that keeps every one inside the ellipse of semi-axes
+    ``step_forward`` (``h_x >= 0``) or ``step_backward`` and ``step_lateral``, so that a too
+    fast command gives the same motion slower. The CPG's inputs of a half step ``h`` (plus the
+    policy's correction) are ``mu = 1 + |h| / step_length`` and ``psi = atan2(h_y, h_x)``;
+    the frequency is fixed, ``frequency`` Hz (plus the correction). Zero command: zero steps.
+
+    Attributes:
+        frequency: the gait's frequency, Hz, the same at every speed.
+        step_forward, step_backward, step_lateral: the ellipse's semi-axes, m.
+        lift_step: :attr:`FootTrajectory.lift_step`, m.
+        correction_step: the largest correction of each half-step component, m.
+        correction_frequency: the largest correction of each leg's frequency, Hz.
+        reference_xy: ``(legs, 2)`` nominal feet relative to the trunk's origin, m.
+        duty: the stance's share of a cycle (CPG-RL's trajectory: 0.5).
+    """
+
+    frequency: float
+    step_forward: float
+    step_backward: float
+    step_lateral: float
+    lift_step: float
+    correction_step: float
+    correction_frequency: float
+    reference_xy: FloatArray
+    duty: float = DUTY_FACTOR
+
+    @classmethod
+    def create(cls, spec: Mapping[str, Any] | bool, reference_xy: FloatArray) -> CommandPrior:
+        """From ``True`` (the defaults, :data:`COMMAND_PRIOR`) or a mapping that overrides
+        some of them; every value checked."""
+        given: Mapping[str, Any] = {} if spec is True else spec  # type: ignore[assignment]
+        if not isinstance(given, Mapping):
+            raise ValueError(
+                f"command_prior must be True or a mapping of {', '.join(COMMAND_PRIOR)}, "
+                f"got {spec!r}"
+            )
+        unknown = sorted(set(map(str, given)) - set(COMMAND_PRIOR))
+        if unknown:
+            raise ValueError(
+                f"command_prior got unknown key(s) {', '.join(unknown)}; keys: "
+                f"{', '.join(COMMAND_PRIOR)}"
+            )
+        values = {**COMMAND_PRIOR, **given}
+        for name, value in values.items():
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            positive = name.startswith(("freq", "step"))  # the others may be zero
+            if not ok or not np.isfinite(value) or value < 0 or (value == 0 and positive):
+                raise ValueError(
+                    f"command_prior[{name!r}] must be a finite number "
+                    f"{'> 0' if positive else '>= 0'}, got {value!r}"
+                )
+        return cls(**{k: float(v) for k, v in values.items()}, reference_xy=reference_xy)
+
+    def leg_velocities(self, command: FloatArray) -> FloatArray:
+        """``v_i`` ``(..., legs, 2)`` of commands ``(..., 3)``."""
+        x, y = self.reference_xy[:, 0], self.reference_xy[:, 1]
+        vx, vy, wz = command[..., 0:1], command[..., 1:2], command[..., 2:3]
+        return np.stack([vx - wz * y, vy + wz * x], axis=-1)
+
+    def half_steps(self, command: FloatArray) -> FloatArray:
+        """The prior's half steps ``h_i`` ``(..., legs, 2)`` (trunk frame, m) of commands
+        ``(..., 3)``, scaled together into the step ellipse."""
+        h = self.leg_velocities(command) * (self.duty / (2.0 * self.frequency))
+        reach = np.where(h[..., 0] >= 0.0, self.step_forward, self.step_backward)
+        size = np.sqrt(np.square(h[..., 0] / reach) + np.square(h[..., 1] / self.step_lateral))
+        scale = 1.0 / np.maximum(size.max(axis=-1, keepdims=True), 1.0)
+        return h * scale[..., None]
 
 
 def _range(name: str, spec: Any, size: int) -> tuple[FloatArray, FloatArray]:
@@ -210,6 +327,8 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         step_direction: Mapping[str, Any] | None = None,
         direction_rate: float = 50.0,
         init_phase: Any = "random",
+        command_prior: Mapping[str, Any] | bool | None = None,
+        joint_residual: float | None = None,
     ) -> None:
         settings = {k: v for k, v in locals().items() if k in FOOT_SPACE_KWARGS}
         gym.utils.EzPickle.__init__(self, env, **settings)
@@ -223,12 +342,19 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         n = len(self.legs.names)
         #: the actuator of each leg joint, in leg order
         self.servos = self._leg_servos(robot.model)
+        nominal = self._nominal_xy(nominal_xy)
+        #: the command prior (None: the policy sets the CPG's inputs itself)
+        self.prior = self._build_prior(
+            robot, command_prior, joint_residual, nominal, amplitude, frequency, step_direction
+        )
         self.trajectory = FootTrajectory(
             _length("step_length", step_length),
             _length("body_height", body_height),
             _length("ground_clearance", ground_clearance),
             _length("ground_penetration", ground_penetration),
-            self._nominal_xy(nominal_xy),
+            nominal,
+            linear_stance=self.prior is not None,
+            lift_step=0.0 if self.prior is None else self.prior.lift_step,
         )
         coupling = [list(pair) for pair in LEG_COUPLING[: n - 1]] if n == 4 else "chain"
         dt = float(robot.model.opt.timestep)
@@ -239,9 +365,14 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         }
         self.cpg = CPG(n, R=1.0, omega=0.0, **rates, dt=dt, coupling=coupling)
         self.gait = gait
-        #: whether each leg's step direction is learned (the CPG's offsets are the directions)
-        self.steers = step_direction is not None
+        #: whether each leg's step direction is a CPG input (the CPG's offsets are the
+        #: directions): learned, or set by the command prior
+        self.steers = step_direction is not None or self.prior is not None
+        #: rad of servo target per unit action of the joint-target twin around the prior
+        self.residual_scale = joint_residual
         self._build_action(gait, amplitude, frequency, step_direction)
+        if self.prior is not None:
+            self._build_prior_action()
         self._build_observation(env.observation_space)
         self._init_phase = init_phase
         if not (isinstance(init_phase, str) and init_phase == "random"):
@@ -280,6 +411,98 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         if arr.shape not in ((2,), (n, 2)) or not np.all(np.isfinite(arr)):
             raise ValueError(f"nominal_xy must be finite, (2,) or ({n}, 2), got {nominal_xy!r}")
         return np.broadcast_to(arr, (n, 2)).copy()
+
+    def _build_prior(
+        self,
+        robot: MujocoEnv,
+        spec: Mapping[str, Any] | bool | None,
+        joint_residual: float | None,
+        nominal: FloatArray,
+        *ranges: Any,
+    ) -> CommandPrior | None:
+        if joint_residual is not None and (spec is None or spec is False):
+            raise ValueError(
+                "joint_residual (the joint-target twin around the prior) needs command_prior"
+            )
+        if spec is None or spec is False:
+            return None
+        if any(r is not None for r in ranges):
+            raise ValueError(
+                "command_prior sets the steps itself: amplitude, frequency and step_direction "
+                f"must be None with it, got {ranges}"
+            )
+        if joint_residual is not None and not (
+            isinstance(joint_residual, (int, float)) and not isinstance(joint_residual, bool)
+            and np.isfinite(joint_residual) and joint_residual > 0
+        ):  # fmt: skip
+            raise ValueError(f"joint_residual must be a number > 0 (rad), got {joint_residual!r}")
+        task: Any = getattr(robot, "task", None)
+        if np.shape(getattr(task, "command", None)) != (1, 3):  # type: ignore[arg-type]
+            raise ValueError(
+                f"command_prior needs a robot with a velocity command, got {type(robot).__name__}"
+            )
+        #: the robot's task, whose ``command`` ``(1, 3)`` is the live command
+        self._task: Any = task
+        reference = self.legs.hip[:, :2] + nominal
+        return CommandPrior.create(spec, reference)
+
+    def _build_prior_action(self) -> None:
+        """The action of the prior: corrections ``[step_x | step_y | frequency]`` per leg,
+        or the joint-target twin's residuals."""
+        prior, n = self.prior, self.cpg.n
+        assert prior is not None
+        if self.residual_scale is not None:
+            k = len(self.servos)
+            blocks = [ActionBlock("joint_residual", 0, k, np.full(k, -self.residual_scale),
+                                  np.full(k, self.residual_scale))]  # fmt: skip
+        else:
+            step, freq = prior.correction_step, prior.correction_frequency
+            blocks = [
+                ActionBlock("step_x", 0, n, np.full(n, -step), np.full(n, step)),
+                ActionBlock("step_y", n, n, np.full(n, -step), np.full(n, step)),
+                ActionBlock("frequency", 2 * n, n, np.full(n, -freq), np.full(n, freq)),
+            ]
+        self._layout = blocks
+        self.action_layout = tuple((b.name, b.low, b.high) for b in blocks)
+        size = sum(b.size for b in blocks)
+        self.action_space = spaces.Box(-1.0, 1.0, (size,), np.float32)
+        # The observation scales r by the largest amplitude: mu of the largest half step.
+        largest = max(prior.step_forward, prior.step_backward, prior.step_lateral)
+        self._amp_high = 1.0 + (largest + np.sqrt(2.0) * prior.correction_step) / (
+            self.trajectory.step_length
+        )
+        slices = self.cpg.input_slices
+        self._prior_dp = self.u0[slices["dp"]].copy()
+
+    def prior_inputs(self, command: FloatArray, actions: FloatArray) -> FloatArray:
+        """The CPG's inputs ``(N, 3n + m)`` of the prior at commands ``(N, 3)`` with clipped
+        actions ``(N, k)`` (their corrections; none for the joint-target twin): ``omega`` of
+        ``frequency + df``, the gait's phase shifts, ``mu = 1 + |h| / step_length`` and
+        ``psi = atan2(h_y, h_x)`` of ``h = half_steps(command) + dh``."""
+        prior, n = self.prior, self.cpg.n
+        assert prior is not None
+        h = prior.half_steps(command)
+        f = np.full((len(command), n), prior.frequency)
+        if self.residual_scale is None:
+            h = h + prior.correction_step * np.stack([actions[:, :n], actions[:, n : 2 * n]], -1)
+            f = np.maximum(f + prior.correction_frequency * actions[:, 2 * n :], 0.0)
+        u = np.empty((len(command), self.u0.size))
+        slices = self.cpg.input_slices
+        u[:, slices["omega"]] = TWO_PI * f
+        u[:, slices["dp"]] = self._prior_dp
+        u[:, slices["R"]] = 1.0 + np.sqrt(np.square(h).sum(axis=-1)) / self.trajectory.step_length
+        u[:, slices["offset"]] = np.arctan2(h[..., 1], h[..., 0])
+        return u
+
+    def reset_inputs(self, command: FloatArray) -> FloatArray:
+        """The CPG's inputs at a reset ``(N, 3n + m)``: zero steps (``mu = 1``) in the prior's
+        directions at ``command`` ``(N, 3)``, or :attr:`u_reset` without the prior."""
+        if self.prior is None:
+            return np.broadcast_to(self.u_reset, (len(command), self.u_reset.size)).copy()
+        size = int(np.prod(self.action_space.shape or (0,)))
+        u = self.prior_inputs(command, np.zeros((len(command), size)))
+        u[:, self.cpg.input_slices["R"]] = 1.0
+        return u
 
     def _build_action(
         self,
@@ -406,8 +629,15 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
                 f"action must be {self.action_space.shape} finite values, got {action!r}"
             )
         action = np.minimum(np.maximum(action, -1.0), 1.0)
-        self.cpg.set_inputs(self.u0 + action @ self.U, validate=False)
-        projected = self._commands_of_cpg()
+        if self.prior is None:
+            self.cpg.set_inputs(self.u0 + action @ self.U, validate=False)
+            projected = self._commands_of_cpg()
+        else:
+            u = self.prior_inputs(self._task.command, action[None])
+            self.cpg.set_inputs(u[0], validate=False)
+            projected = self._commands_of_cpg()
+            if self.residual_scale is not None:
+                self._commands[:, self.servos] += self.residual_scale * action
         obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
         state = self._states[-1]
         info["ik_projected"] = projected
@@ -422,7 +652,10 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     ) -> tuple[FloatArray, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         phase = self.draw_phase(self.np_random)
-        self.cpg.set_inputs(self.u_reset, validate=False)
+        if self.prior is None:
+            self.cpg.set_inputs(self.u_reset, validate=False)
+        else:
+            self.cpg.set_inputs(self.reset_inputs(self._task.command)[0], validate=False)
         self.cpg.reset(phase)
         state = self.cpg.state[0]
         info["cpg_state"] = self.cpg_info(state)

@@ -112,6 +112,7 @@ class RobotVectorEnv(VectorEnv):
         assert isinstance(self.single_action_space, spaces.Box)
         self._action_shape = (self.num_envs, *self.single_action_space.shape)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self.task.use_generators(self._rngs)
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._before = self.task.position(self.physics)
@@ -144,7 +145,7 @@ class RobotVectorEnv(VectorEnv):
         self.task.load_state_arrays(_part(arrays, "task."))
         if self.cpg is not None:
             self.cpg.load_state_arrays(_part(arrays, "cpg."))
-        self._rngs = [generator_from_text(text) for text in arrays["rngs"]]
+        self._rngs[:] = [generator_from_text(text) for text in arrays["rngs"]]
         self._elapsed[...] = arrays["elapsed"]
         self._autoreset[...] = arrays["autoreset"]
         self._before = np.array(arrays["before"])
@@ -504,15 +505,24 @@ class FootSpaceVectorEnv(RobotVectorEnv):
     def commands(self, actions: np.ndarray) -> FloatArray:
         layer = self.layer
         clipped = np.minimum(np.maximum(actions.astype(np.float64, copy=False), -1.0), 1.0)
-        self._inputs[:] = layer.u0 + clipped @ layer.U
+        if layer.prior is None:
+            self._inputs[:] = layer.u0 + clipped @ layer.U
+        else:
+            self._inputs[:] = layer.prior_inputs(self._command(), clipped)
         self.cpg.set_inputs(self._inputs, validate=False)
         # (as the single env's rollout: the phases and amplitudes bit for bit)
         self._states = self.cpg.rollout_states(self.frame_skip).transpose(1, 0, 2)
         self._targets = layer.foot_targets(self._states)
         q, projected = layer.legs.ik(self._targets)
         self._ctrl[:, :, layer.servos] = q.reshape(self.num_envs, self.frame_skip, -1)
+        if layer.residual_scale is not None:
+            self._ctrl[:, :, layer.servos] += layer.residual_scale * clipped[:, None, :]
         self._projected = projected.sum(axis=(1, 2))
         return self._ctrl
+
+    def _command(self) -> FloatArray:
+        command: FloatArray = self.task.command  # type: ignore[attr-defined]
+        return command
 
     def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
         return np.zeros(self.num_envs)  # the Go1's task charges the applied torques itself
@@ -530,7 +540,10 @@ class FootSpaceVectorEnv(RobotVectorEnv):
         return self.layer.draw_phase(rng)
 
     def _reset_extra(self, rows: Any, extra: list[FloatArray | None]) -> None:
-        self._inputs[rows] = self.layer.u_reset
+        if self.layer.prior is None:
+            self._inputs[rows] = self.layer.u_reset
+        else:
+            self._inputs[rows] = self.layer.reset_inputs(self._command()[rows])
         self.cpg.set_inputs(self._inputs, validate=False)
         self.cpg.reset(np.array(extra), rows=rows)
 

@@ -91,6 +91,16 @@ TRACKING_SIGMA = 0.25  # (m/s)^2 and (rad/s)^2, the tracking kernels' width
 AIR_TIME_TARGET = 0.1  # s: a foot's swing is rewarded for its air time beyond this
 POSE_WEIGHTS = np.tile([1.0, 1.0, 0.1], 4)  # the calves may leave home more freely
 MOVING_COMMAND = 0.01  # commands of smaller norm are "stand still": no air-time reward
+# How commands change within an episode (command_schedule): "episode" holds the command drawn at
+# reset for the whole episode; "playground" redraws it as MuJoCo Playground's Go1 joystick task
+# does, after intervals drawn from an exponential distribution of mean COMMAND_INTERVAL s: each
+# part is replaced with probability COMMAND_REPLACE, and a replaced part is zero with the
+# probability of COMMAND_ZERO (forward, lateral, yaw), else uniform in its range.
+COMMAND_SCHEDULES = ("episode", "playground")
+COMMAND_INTERVAL = 5.0
+COMMAND_REPLACE = 0.5
+COMMAND_ZERO = (0.1, 0.75, 0.5)
+HOLD = np.iinfo(np.int64).max  # steps to the next redraw of a command that is held
 
 # Weights of the reward terms (Playground's Go1 joystick values); the reward of a step is
 # dt * sum(weight * term), clipped at 0 below as in Playground.
@@ -206,6 +216,7 @@ class Go1Settings:
     action_scale: float
     reset_noise_scale: float
     dt: float
+    command_schedule: str = "episode"
 
     @classmethod
     def create(
@@ -217,11 +228,17 @@ class Go1Settings:
         action_scale: Any,
         reset_noise_scale: Any,
         dt: float,
+        command_schedule: Any = "episode",
     ) -> Go1Settings:
         fixed = None if command is None else tuple(_finite("command", command, (3,)).tolist())
         bounds = _finite("command_range", command_range, (3, 2))
         if np.any(bounds[:, 1] < bounds[:, 0]):
             raise ValueError(f"command_range must have low <= high in each row, got {bounds}")
+        if not isinstance(command_schedule, str) or command_schedule not in COMMAND_SCHEDULES:
+            raise ValueError(
+                f"command_schedule must be one of {', '.join(COMMAND_SCHEDULES)}, got "
+                f"{command_schedule!r}"
+            )
         return cls(
             command=fixed,  # type: ignore[arg-type]
             command_low=bounds[:, 0].copy(),
@@ -231,6 +248,7 @@ class Go1Settings:
             action_scale=_positive("action_scale", action_scale),
             reset_noise_scale=_positive("reset_noise_scale", reset_noise_scale, zero=True),
             dt=float(dt),
+            command_schedule=command_schedule,
         )
 
 
@@ -305,11 +323,13 @@ class Go1Task:
     """The command-following task for ``num_envs`` Go1s: state, observation and reward.
 
     The state per env is the command, the last action (the servo targets of the last physics
-    step as an action), each foot's air time and its last contact. Every formula is an array
-    operation over the batch; the single env calls them with ``num_envs = 1``.
+    step as an action), each foot's air time and its last contact, and the env steps left until
+    the command is redrawn (:data:`HOLD` when it is held). Every formula is an array operation
+    over the batch; the single env calls them with ``num_envs = 1``. Redraws (the
+    ``"playground"`` schedule) take each env's own generator, ``rngs[i]``, set by the env.
     """
 
-    STATE = ("command", "last_action", "air_time", "last_contact")
+    STATE = ("command", "last_action", "air_time", "last_contact", "next_command")
 
     def __init__(self, settings: Go1Settings, num_envs: int = 1) -> None:
         self.settings = s = settings
@@ -318,6 +338,11 @@ class Go1Task:
         self.last_action = np.zeros((n, 12))
         self.air_time = np.zeros((n, 4))
         self.last_contact = np.zeros((n, 4), dtype=bool)
+        self.next_command = np.full(n, HOLD, dtype=np.int64)
+        #: each env's generator, for the redraws of the "playground" schedule
+        self.rngs: list[np.random.Generator | None] = [None] * n
+        self._redraws = s.command_schedule == "playground"
+        self._zero = np.asarray(COMMAND_ZERO)
         self._terms = tuple((name, w * s.dt) for name, w in s.weights.items())
         self._inv_scale = 1.0 / s.action_scale
         self._inv_sigma = 1.0 / s.tracking_sigma
@@ -328,6 +353,9 @@ class Go1Task:
 
     def load_state_arrays(self, arrays: dict[str, Any]) -> None:
         for name in self.STATE:
+            if name == "next_command" and name not in arrays:  # a snapshot of before redraws
+                self.next_command[...] = HOLD
+                continue
             value = np.asarray(arrays[name])
             if value.shape != getattr(self, name).shape:
                 raise ValueError(
@@ -338,8 +366,10 @@ class Go1Task:
 
     def draw_reset(
         self, rng: np.random.Generator, init_qpos: FloatArray, nv: int
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``qpos, qvel, command`` of a reset: home with noise on the joints and velocities."""
+    ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+        """``qpos, qvel, command, steps to the next command`` of a reset: home with noise on
+        the joints and velocities; the command fixed or uniform in its ranges; the first
+        redraw's interval under the ``"playground"`` schedule (else :data:`HOLD`)."""
         s = self.settings
         qpos = init_qpos.copy()
         qpos[7:] += rng.uniform(-s.reset_noise_scale, s.reset_noise_scale, 12)
@@ -348,11 +378,28 @@ class Go1Task:
             command = rng.uniform(s.command_low, s.command_high)
         else:
             command = np.array(s.command)
-        return qpos, qvel, command
+        return qpos, qvel, command, self.draw_interval(rng) if self._redraws else HOLD
 
-    def reset(self, rows: Any, command: FloatArray) -> None:
-        """Start the episodes of ``rows`` with their commands ``(len(rows), 3)``."""
+    def draw_interval(self, rng: np.random.Generator) -> int:
+        """Env steps until the next redraw: exponential of mean :data:`COMMAND_INTERVAL` s,
+        rounded, at least one."""
+        return max(1, round(rng.exponential(COMMAND_INTERVAL) / self.settings.dt))
+
+    def draw_command(self, rng: np.random.Generator, command: FloatArray) -> FloatArray:
+        """Playground's redraw of ``command`` ``(3,)``: each part replaced with probability
+        :data:`COMMAND_REPLACE` by zero (probabilities :data:`COMMAND_ZERO`) or a uniform
+        draw in its range."""
+        s = self.settings
+        new = rng.uniform(s.command_low, s.command_high)
+        new *= rng.uniform(size=3) >= self._zero
+        replace = rng.uniform(size=3) < COMMAND_REPLACE
+        return np.where(replace, new, command)
+
+    def reset(self, rows: Any, command: FloatArray, next_command: Any = HOLD) -> None:
+        """Start the episodes of ``rows`` with their commands ``(len(rows), 3)`` and the steps
+        to their first redraw."""
         self.command[rows] = command
+        self.next_command[rows] = next_command
         self.last_action[rows] = 0.0
         self.air_time[rows] = 0.0
         self.last_contact[rows] = False
@@ -424,19 +471,32 @@ class Go1Task:
         self.air_time *= ~contact
         self.last_contact = contact
         self.last_action = action
-        info: dict[str, FloatArray] = {}
+        info: dict[str, FloatArray] = {"command": self.command.copy()}
+        if self._redraws:
+            self._redraw()
         total = np.zeros(len(qpos))
         for name, weight_dt in self._terms:
             info[f"reward_{name}"] = value = weight_dt * terms[name]
             total = total + value
         info["tracking_error_lin_vel"] = np.sqrt(lin_error)  # m/s
-        info["tracking_error_ang_vel"] = np.abs(self.command[:, 2] - gyro[:, 2])  # rad/s
-        info["command"] = self.command.copy()
+        info["tracking_error_ang_vel"] = np.abs(info["command"][:, 2] - gyro[:, 2])  # rad/s
         info["x_position"] = qpos[:, 0].copy()
         info["y_position"] = qpos[:, 1].copy()
         info["x_velocity"] = qvel[:, 0].copy()
         info["y_velocity"] = qvel[:, 1].copy()
         return np.maximum(total, 0.0), terminated, info
+
+    def _redraw(self) -> None:
+        """Count down to each env's next command; redraw those that are due (after the
+        reward, so the next observation shows the command the next reward scores)."""
+        self.next_command -= 1
+        due = np.flatnonzero(self.next_command <= 0)
+        for i in due.tolist():  # rare: once in 250 steps per env on average
+            rng = self.rngs[i]
+            if rng is None:
+                raise RuntimeError("the Go1 task redraws commands but has no generator")
+            self.command[i] = self.draw_command(rng, self.command[i])
+            self.next_command[i] = self.draw_interval(rng)
 
 
 # ---------------------------------------------------------------------------- envs
@@ -459,6 +519,11 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         command: a fixed command (forward m/s, lateral m/s, yaw rad/s); None draws one per
             episode from ``command_range``.
         command_range: ``(low, high)`` of each command part, drawn uniformly at reset.
+        command_schedule: ``"episode"`` holds the reset's command for the episode;
+            ``"playground"`` redraws it within the episode as MuJoCo Playground does
+            (:data:`COMMAND_SCHEDULES`). The observation and the reward follow the live
+            command. ``reset(options={"command": (vx, vy, wz)})`` starts an episode with that
+            command and holds it, whatever the schedule (evaluation suites).
         reward_weights: weights that replace those of :data:`REWARD_WEIGHTS`, by term.
         tracking_sigma: width of the tracking kernels ``exp(-error^2 / sigma)``.
         action_scale: rad of target per unit action (Playground's 0.5).
@@ -489,6 +554,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         action_scale: float = ACTION_SCALE,
         reset_noise_scale: float = 0.1,
         scene: str = "flat",
+        command_schedule: str = "episode",
         **kwargs: Any,
     ) -> None:
         utils.EzPickle.__init__(
@@ -500,6 +566,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             action_scale,
             reset_noise_scale,
             scene,
+            command_schedule,
             **kwargs,
         )
         self.task_settings = Go1Settings.create(
@@ -510,6 +577,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             action_scale,
             reset_noise_scale,
             dt=FRAME_SKIP * 0.002,
+            command_schedule=command_schedule,
         )
         if scene not in SCENES:
             raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {scene!r}")
@@ -521,6 +589,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         if scene == "rough":
             self.init_qpos[2] += ROUGH_TERRAIN_SIZE[2]  # above the highest bump
         self.task = Go1Task(self.task_settings)
+        self._reset_command: FloatArray | None = None
         self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.observation_space = spaces.Box(-np.inf, np.inf, (_N_OBS,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (12,), np.float32)
@@ -549,6 +618,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         ctrl = self.task.ctrl_of_action(np.asarray(action)[None])[0]
         self.do_simulation(ctrl, self.frame_skip)
         data = self.data
+        self.task.rngs[0] = self.np_random  # the generator a restored state brought back
         reward, terminated, info = self.task.step(
             data.qpos[None], data.qvel[None], data.sensordata[None], data.ctrl[None],
             data.actuator_force[None],
@@ -562,10 +632,23 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         data = self.data
         return self.task.observe(data.qpos[None], data.qvel[None], data.sensordata[None])[0]
 
+    def reset(  # type: ignore[override]
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """Gymnasium's reset; ``options={"command": (vx, vy, wz)}`` holds that command for the
+        episode (m/s, m/s, rad/s)."""
+        self._reset_command = None
+        if options is not None and "command" in options:
+            self._reset_command = _finite("options['command']", options["command"], (3,))
+        return super().reset(seed=seed, options=options)
+
     def reset_model(self) -> FloatArray:
-        qpos, qvel, command = self.task.draw_reset(self.np_random, self.init_qpos, self.model.nv)
+        rng = self.np_random
+        qpos, qvel, command, interval = self.task.draw_reset(rng, self.init_qpos, self.model.nv)
+        if self._reset_command is not None:  # drawn all the same: the streams stay aligned
+            command, interval = self._reset_command, HOLD
         self.set_state(qpos, qvel)
-        self.task.reset(0, command)
+        self.task.reset(0, command, interval)
         return self._get_obs()
 
     def _get_reset_info(self) -> dict[str, Any]:
@@ -595,17 +678,26 @@ class Go1VectorTask(RobotTask):
         self.init_qpos = robot.init_qpos.copy()
         settings: Go1Settings = robot.task_settings  # type: ignore[attr-defined]
         self.formulas = Go1Task(settings, num_envs)
-        self._pending: list[FloatArray] = []
+        self._pending: list[tuple[FloatArray, int]] = []
         self._ctrl = self._force = np.zeros((0, robot.model.nu))
 
     def draw_reset(self, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
-        qpos, qvel, command = self.formulas.draw_reset(rng, self.init_qpos, self.nv)
-        self._pending.append(command)
+        qpos, qvel, command, interval = self.formulas.draw_reset(rng, self.init_qpos, self.nv)
+        self._pending.append((command, interval))
         return qpos, qvel
 
     def reset_rows(self, rows: Any) -> None:
-        self.formulas.reset(rows, np.array(self._pending))
+        commands = np.array([c for c, _ in self._pending])
+        self.formulas.reset(rows, commands, np.array([k for _, k in self._pending]))
         self._pending.clear()
+
+    def use_generators(self, rngs: list[np.random.Generator | None]) -> None:
+        self.formulas.rngs = rngs
+
+    @property
+    def command(self) -> FloatArray:
+        """Each env's live command ``(N, 3)``."""
+        return self.formulas.command
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         return self.formulas.state_arrays()

@@ -61,6 +61,10 @@ class RobotTask:
         """After the physics of ``rows`` was reset to the states of their ``draw_reset``
         (in that order): the task's own state, for robots that keep one."""
 
+    def use_generators(self, rngs: list[np.random.Generator | None]) -> None:
+        """The vector env's list of per-env generators (the same list, kept current), for
+        tasks that draw within an episode (the Go1's command redraws)."""
+
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The task's own per-env state (cpg_env.state: exact resume); none by default."""
         return {}

@@ -23,8 +23,12 @@ VARIANTS = [(robot, name) for robot, names in studies.read_variants().items() fo
 def test_variant_resolves_and_builds_its_env(robot, variant):
     config = studies.variant_config(robot, variant, seed=0, total=1000)
     arm, _ = studies.variant_spec(robot, variant)
-    assert variant.startswith(arm)  # cpg_* changes the CPG arm's config, raw_* the raw arm's
-    assert config["env_id"].endswith("Raw-v0") == (arm == "raw")
+    # cpg_* changes the CPG arm's config, raw_* the raw arm's; the command-following study's
+    # arms (cmd_*, prior_*) end in theirs, and a raw arm around the prior is a foot-space id
+    # whose action is a joint-target residual
+    assert variant.startswith(arm) or variant.endswith(f"_{arm}") or variant == "cmd_steer"
+    residual = config["env_kwargs"].get("joint_residual") is not None
+    assert (config["env_id"].endswith("Raw-v0") or residual) == (arm == "raw")
     env = gym.make(config["env_id"], **config["env_kwargs"])
     try:
         env.reset(seed=0)

@@ -1,0 +1,31 @@
+# The joint-target twin of configs/go1_prior_cpg.yaml: the same robot, command schedule,
+# observation and prior, whose open-loop trot (the prior's foot targets through the same IK) the
+# action changes by joint-target residuals, 0.5 rad per unit action (Playground's action
+# scale, as the plain twin's), instead of by the CPG's inputs. It separates what the prior
+# gives from what the CPG's action space gives. The same PPO settings, untuned.
+env_id: cpg_env/Go1Foot-v0
+env_kwargs:
+  gait: trot
+  command_prior: true
+  joint_residual: 0.5
+  ground_penetration: 0.0
+  command_schedule: playground
+n_envs: 16
+vec_env: batched
+normalize: true
+total_timesteps: 1000000
+eval: {freq: 50000, episodes: 5}
+checkpoint_freq: 200000
+ppo:
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 3.0e-4
+  gamma: 0.97
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 1.0
+  policy_kwargs:
+    log_std_init: -1
+    net_arch: {pi: [256, 128], vf: [256, 128]}
