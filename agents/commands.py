@@ -17,11 +17,19 @@ import numpy as np
 
 from agents.errors import ConfigError
 
-__all__ = ["SUITE_SPEEDS", "CommandSequence", "SuiteEntry", "command_suite", "parse_commands"]
+__all__ = [
+    "SUITE_SPEEDS",
+    "SUITE_STEPS",
+    "CommandSequence",
+    "SuiteEntry",
+    "command_suite",
+    "parse_commands",
+]
 
 SUITE_SPEEDS = (0.4, 0.8)  # m/s, the suite's planar speeds
 SUITE_TURN = 0.6  # rad/s, its turns on the spot
 SUITE_RANDOM = 10  # episodes of the task's own random commands
+SUITE_STEPS = 500  # env steps of each suite episode: 10 s of the Go1
 
 
 @dataclass(frozen=True)

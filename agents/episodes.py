@@ -18,7 +18,7 @@ import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids that agents name
 from agents import metrics, perturb
-from agents.commands import SuiteEntry
+from agents.commands import CommandSequence, SuiteEntry
 from agents.config import EVAL_SEED, registry_id
 from agents.errors import ConfigError
 from agents.plots import plot_episode
@@ -105,11 +105,17 @@ def run_episode(
     *,
     options: dict[str, Any] | None = None,
     max_steps: int | None = None,
+    commands: CommandSequence | None = None,
 ) -> dict[str, Any]:
     """One episode (reset with ``options``, at most ``max_steps`` env steps); returns its
-    numbers and, for plots, its command and joint traces."""
-    obs, info = env.reset(seed=seed, options=options)
+    numbers and, for plots, its command and joint traces. ``commands``: a commanded robot's
+    command sequence, played in place of the task's own commands."""
     robot: Any = env.unwrapped
+    offset = 0
+    if commands is not None:
+        options = {**(options or {}), "command": commands.commands[0]}
+        offset = command_offset(robot)
+    obs, info = env.reset(seed=seed, options=options)
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
     commanded = "command" in info  # a velocity-command task: it walks any way in the plane
@@ -117,6 +123,8 @@ def run_episode(
     start_x, path = float(info.get("x_position", position[0])), 0.0
     total, length, speeds, forces, velocities, targets, angles = 0.0, 0, [], [], [], [], []
     tracking: dict[str, list[float]] = {key: [] for key in TRACKING_KEYS}
+    commanded_trace: list[np.ndarray] = []
+    achieved: list[np.ndarray] = []
     done, flipped, terminated = False, False, False
     while not done:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, deterministic))
@@ -129,6 +137,14 @@ def run_episode(
             position = data.qpos[:2].copy()
             for key in TRACKING_KEYS:
                 tracking[key].append(float(info[key]))
+            commanded_trace.append(np.asarray(info["command"], dtype=float))
+            achieved.append(trunk_velocity(data))
+            if commands is not None:
+                command = commands.at(length * robot.dt)
+                if not np.array_equal(command, robot.task.command[0]):
+                    robot.hold_command(command)
+                    obs = np.array(obs)
+                    obs[offset : offset + 3] = command
         forces.extend(info["actuator_force"])
         velocities.extend(info["actuator_velocity"])
         if "cpg_output" in info:
@@ -166,8 +182,58 @@ def run_episode(
             gravity=float(np.linalg.norm(model.opt.gravity)),
             distance=distance,
         ),
-        "_trace": {"commands": force, "targets": np.array(targets), "angles": np.array(angles)},
+        "_trace": {
+            "commands": force,
+            "targets": np.array(targets),
+            "angles": np.array(angles),
+            **(
+                {"command": np.array(commanded_trace), "achieved": np.array(achieved)}
+                if commanded
+                else {}
+            ),  # fmt: skip
+        },
     }
+
+
+def trunk_velocity(data: mujoco.MjData) -> np.ndarray:
+    """The trunk's forward and lateral velocity (trunk frame, m/s) and its yaw rate (rad/s),
+    as a velocity-command task scores them, of a robot on a free joint."""
+    from cpg_env.robots.go1 import to_trunk
+
+    planar = to_trunk(data.qpos[None, 3:7], data.qvel[None, 0:3])[0, :2]
+    return np.array([planar[0], planar[1], data.qvel[5]])
+
+
+def command_offset(robot: Any) -> int:
+    """Where the command lies in a commanded robot's observation (its
+    ``observation_structure``, which leads the observation of every layer on it)."""
+    offset = 0
+    for key, size in getattr(robot, "observation_structure", {}).items():
+        if key == "command":
+            return offset
+        offset += int(size)
+    raise ConfigError(f"{type(robot).__name__} follows no velocity command: --commands needs one")
+
+
+def check_sequence(env: gym.Env, commands: CommandSequence) -> None:
+    """A command sequence against the robot's task: its ranges and the episode's length."""
+    robot: Any = env.unwrapped
+    command_offset(robot)  # a commanded robot
+    settings = robot.task_settings
+    low, high = settings.command_low, settings.command_high
+    bad = np.flatnonzero(np.any((commands.commands < low) | (commands.commands > high), axis=1))
+    if bad.size:
+        ranges = [[float(a), float(b)] for a, b in zip(low, high, strict=True)]
+        raise ConfigError(
+            f"--commands: command {commands.commands[bad[0]].tolist()} lies outside the task's "
+            f"ranges {ranges}"
+        )
+    limit = env.spec.max_episode_steps if env.spec else None
+    if limit is not None and commands.times[-1] >= limit * robot.dt:
+        raise ConfigError(
+            f"--commands: the last command starts at {commands.times[-1]:g} s, after the "
+            f"episode's end ({limit * robot.dt:g} s)"
+        )
 
 
 def render_kwargs(env_id: str, env_kwargs: dict[str, Any], camera: str | None) -> dict[str, Any]:
@@ -203,13 +269,16 @@ def evaluate(
     perturbations: tuple[perturb.Perturbation, ...] = (),
     suite: Sequence[SuiteEntry] | None = None,
     episode_steps: int | None = None,
+    commands: CommandSequence | None = None,
 ) -> dict[str, Any]:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; return the results.
 
     ``suite`` (a commanded robot's, :func:`agents.commands.command_suite`) replaces
     ``episodes``: one episode per entry, its command held (or the task's own), each row
     labelled, and ``"suite"`` lists the rows' tracking errors. ``episode_steps`` ends every
-    episode after that many env steps (a truncation, not a fall).
+    episode after that many env steps (a truncation, not a fall). ``commands``: a command
+    sequence every episode plays (a commanded robot's), checked against the task's ranges and
+    the episode's length.
 
     ``video``: an MP4 of the first ``video_frames`` env steps of the first episode (default
     all of it), rendered headless from ``camera`` (default the robot's tracking camera).
@@ -229,6 +298,8 @@ def evaluate(
     if video is not None:
         limit = video_frames or (env.spec.max_episode_steps if env.spec else None) or 1000
         recorder = Recorder(limit)
+    if commands is not None:
+        check_sequence(env, commands)
     entries: Sequence[SuiteEntry | None] = [None] * episodes if suite is None else suite
     try:
         results = []
@@ -236,7 +307,7 @@ def evaluate(
             options = None if entry is None or entry.command is None else {"command": entry.command}
             result = run_episode(env, agent, seed + k, deterministic,
                                  recorder if k == 0 else None, options=options,
-                                 max_steps=episode_steps)  # fmt: skip
+                                 max_steps=episode_steps, commands=commands)  # fmt: skip
             if entry is not None:
                 result = {"label": entry.label, **result}
             results.append(result)

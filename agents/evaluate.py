@@ -23,6 +23,7 @@ import yaml
 
 from agents import perturb
 from agents.arguments import integer_at_least
+from agents.commands import SUITE_STEPS, command_suite, parse_commands
 from agents.episodes import TRACK_CAMERA, TRACKING_KEYS, evaluate
 from agents.errors import ConfigError
 from agents.protocols import Policy
@@ -61,13 +62,15 @@ def print_table(result: dict[str, Any], source: str) -> None:
         + (f", perturbed: {', '.join(p.label for p in changes)}" if changes else "")
     )
     columns = COLUMNS + (TRACKING_COLUMNS if TRACKING_KEYS[0] in rows[0] else ())
-    print(f"{'episode':>8}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in columns))
+    width = max([8, *(len(str(row.get("label", ""))) + 1 for row in rows)])
+    print(f"{'episode':>{width}}" + "".join(f"{h:>{fmt.split('.')[0]}}" for _, h, fmt in columns))
     for k, row in enumerate(rows):
-        print(f"{k:>8}" + "".join(f"{row[key]:>{fmt}}" for key, _, fmt in columns))
+        name = row.get("label", k)
+        print(f"{name:>{width}}" + "".join(f"{row[key]:>{fmt}}" for key, _, fmt in columns))
     means = {key: result.get(f"mean_{key}") for key, _, _ in columns}
     means["flipped"], means["fell"] = result["flipped_fraction"], result["fall_rate"]
-    print(f"{'mean':>8}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in columns))
-    print(f"{'std':>8}{result['std_return']:>12.1f}")
+    print(f"{'mean':>{width}}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in columns))
+    print(f"{'std':>{width}}{result['std_return']:>12.1f}")
     print(
         "F: actuator force per physics step (MuJoCo's actuator_force: a motor's action units, "
         "a servo's N m at gear 1); Sm: CAPS smoothness (Sm>10Hz: "
@@ -127,6 +130,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--plot", type=Path, help="PNG of outputs and joint angles, episode 1")
     parser.add_argument(
+        "--commands", metavar="'VX,VY,WZ@T; ...'", help="a commanded robot (the Go1): play this "
+        "command sequence instead of the task's commands (m/s, m/s, rad/s from T s; the first "
+        "from 0), in every episode, the video's and the plot's too",
+    )  # fmt: skip
+    parser.add_argument(
+        "--suite", action="store_true", help="a commanded robot: evaluate on the command suite "
+        "(standing, 8 directions at 0.4 and 0.8 m/s, turns on the spot, 10 random; "
+        "agents.commands) instead of --episodes, 10 s per episode",
+    )  # fmt: skip
+    parser.add_argument(
         "--perturb", type=perturb.argument, action="append", default=[], metavar="NAME[=VALUE]",
         help=f"perturb the env, repeatable: {', '.join(perturb.PERTURBATIONS)} (units and "
         "defaults: docs/robustness.md)",
@@ -138,6 +151,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--params goes with --open-loop")
     if args.video is None and (args.video_frames is not None or args.camera is not None):
         parser.error("--video-frames and --camera go with --video")
+    if args.suite and args.commands is not None:
+        parser.error("--suite runs its own commands: give --suite or --commands")
     return args
 
 
@@ -174,6 +189,7 @@ def _agent(args: argparse.Namespace) -> tuple[Policy, str]:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
+        commands = None if args.commands is None else parse_commands(args.commands)
         agent, source = _agent(args)
         set_torch_threads(args.torch_threads)
         result = evaluate(
@@ -186,6 +202,9 @@ def main(argv: list[str] | None = None) -> int:
             camera=args.camera,
             video_frames=args.video_frames,
             perturbations=tuple(args.perturb),
+            suite=command_suite() if args.suite else None,
+            episode_steps=SUITE_STEPS if args.suite else None,
+            commands=commands,
         )
     except (ConfigError, OSError) as err:
         print(f"agents.evaluate: error: {err}", file=sys.stderr)

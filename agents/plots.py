@@ -1,5 +1,7 @@
 """Plots of one evaluated episode: CPG outputs (or raw motor commands) and joint angles over
-time, a quadruped's channels one panel per joint type. Matplotlib is imported on first use."""
+time, a quadruped's channels one panel per joint type; of a robot that follows a velocity
+command, first its commanded against its achieved forward and lateral velocity and yaw rate.
+Matplotlib is imported on first use."""
 
 from __future__ import annotations
 
@@ -14,6 +16,9 @@ from cpg_env.action_map import SERVO, actuator_kinds
 __all__ = ["channel_groups", "plot_episode"]
 
 ZOOM_S = 3.0  # seconds shown in the plots' zoomed panels: a few gait cycles
+# A commanded robot's tracked velocities (agents.episodes.trunk_velocity), in order.
+TRACKED = ("forward", "lateral", "yaw")
+TRACKED_UNITS = ("velocity (m/s)", "velocity (m/s)", "rate (rad/s)")
 
 
 def output_label(env: gym.Env) -> str:
@@ -76,22 +81,35 @@ def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path, names: 
     groups = channel_groups(names)
     rows = [(g, members, outputs, t_out, output_label(env)) for g, members in groups]
     rows += [(g, members, trace["angles"], t_angle, "joint angle (rad)") for g, members in groups]
+    tracking = "command" in trace and len(trace["command"]) > 0
+    if tracking:  # a commanded robot: commanded against achieved, on top
+        achieved = trace["achieved"]
+        rows = [(TRACKED[k], [k], achieved, t_angle, TRACKED_UNITS[k]) for k in range(3)] + rows
     fig, axes = plt.subplots(
         len(rows), 2, figsize=(12, 1.0 + 2.2 * len(rows)), dpi=100, sharex="col",
         sharey="row", gridspec_kw={"width_ratios": (3, 1)}, layout="constrained", squeeze=False,
     )  # fmt: skip
     zoom_start = max(t_angle[-1] - ZOOM_S, 0.0)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    first = 3 if tracking else 0  # the rows of the channels start here
     for row, (group, members, values, times, label) in enumerate(rows):
         for col, since in enumerate((0.0, zoom_start)):
             ax, shown = axes[row, col], times >= since
-            for n, k in enumerate(members):
-                ax.plot(times[shown], values[shown, k], lw=1, color=colours[n % len(colours)],
-                        label=names[k])  # fmt: skip
+            if row < first:
+                k = members[0]
+                ax.plot(times[shown], trace["command"][shown, k], lw=1.5, color="black",
+                        ls="--", label="commanded")  # fmt: skip
+                ax.plot(times[shown], values[shown, k], lw=1, color=colours[0], label="achieved")
+            else:
+                for n, k in enumerate(members):
+                    ax.plot(times[shown], values[shown, k], lw=1,
+                            color=colours[n % len(colours)], label=names[k])  # fmt: skip
             ax.grid(alpha=0.3)
         title = f"{group}: {label}" if group else label
         axes[row, 0].set_ylabel(title, fontsize=10)
-        if group or row in (0, len(groups)):
+        if row == 0 and tracking:
+            axes[row, 1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
+        elif row >= first and (group or row in (first, first + len(groups))):
             axes[row, 1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5),
                                 title="joint", title_fontsize=8)  # fmt: skip
     for col in range(2):

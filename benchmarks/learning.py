@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.commands import command_suite
+from agents.commands import SUITE_STEPS, command_suite
 from benchmarks.maintenance import pin, restamp
 from benchmarks.report import write_report
 from benchmarks.studies import (
@@ -51,7 +51,6 @@ from benchmarks.studies import (
     RESULTS,
     ROBOT_KEYS,
     ROOT,
-    SUITE_STEPS,
     TUNING_SEED,
     append,
     config_sha,

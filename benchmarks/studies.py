@@ -60,8 +60,6 @@ RECORD_KEYS = (
     "mean_smoothness_sm_above_10hz", "mean_saturated_fraction", "flipped_fraction",
     "fall_rate", "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel", "suite",
 )  # fmt: skip
-# The command suite's episodes last 10 s (500 env steps of the Go1)
-SUITE_STEPS = 500
 
 
 def is_current_final(data: dict[str, Any], sha: str) -> bool:

@@ -642,6 +642,13 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             self._reset_command = _finite("options['command']", options["command"], (3,))
         return super().reset(seed=seed, options=options)
 
+    def hold_command(self, command: Any) -> None:
+        """Make ``command`` (3 finite numbers) the live command now and hold it (no redraws
+        for the rest of the episode); the next step is scored on it. For command sequences
+        played by hand (``agents.evaluate --commands``)."""
+        self.task.command[0] = _finite("command", command, (3,))
+        self.task.next_command[0] = HOLD
+
     def reset_model(self) -> FloatArray:
         rng = self.np_random
         qpos, qvel, command, interval = self.task.draw_reset(rng, self.init_qpos, self.model.nv)
