@@ -21,7 +21,7 @@ import functools
 import importlib.util
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -49,6 +49,7 @@ __all__ = [
     "GO1_OPEN_LOOP",
     "HOME",
     "OBSERVATION_STRUCTURE",
+    "PHYSICS",
     "REWARD_WEIGHTS",
     "SCENES",
     "Go1Env",
@@ -75,6 +76,18 @@ SCENE = "mujoco/playground/assets/mujoco_menagerie/unitree_go1/scene.xml"
 ROUGH_TERRAIN = "mujoco/playground/assets/mujoco_playground/_src/locomotion/go1/xmls/assets"
 ROUGH_TERRAIN_SIZE = (10.0, 10.0, 0.05, 1.0)
 SCENES = ("flat", "rough")
+# The physics under the task (the ``physics`` keyword): "menagerie", Menagerie's Go1 at 2 ms
+# steps (full collision meshes, kp 100); or "playground", MuJoCo Playground's feet-only Go1
+# (go1_mjx_feetonly.xml on its flat scene) with Playground's settings: 4 ms Euler steps, one
+# solver iteration, kp 35, joint damping 0.5, only the feet collide (docs/go1.md lists every
+# difference).
+PHYSICS = ("menagerie", "playground")
+PLAYGROUND_SCENE = (
+    "mujoco/playground/assets/mujoco_playground/_src/locomotion/go1/xmls/"
+    "scene_mjx_feetonly_flat_terrain.xml"
+)
+TIMESTEP = {"menagerie": 0.002, "playground": 0.004}  # s
+CONTROL_DT = 0.02  # s, 50 Hz under either physics
 INSTALL = 'pip install -e ".[go1]"'
 
 LEGS = ("FR", "FL", "RR", "RL")
@@ -83,7 +96,7 @@ ACTUATORS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("hip", "thigh", "
 FEET = LEGS  # the foot geoms (spheres at the calves' tips) carry the legs' names
 TRUNK = "trunk"
 HOME = np.tile([0.0, 0.9, -1.8], 4)  # rad, Menagerie's "home" keyframe
-FRAME_SKIP = 10  # 2 ms physics steps, 50 Hz control
+FRAME_SKIP = 10  # 2 ms physics steps, 50 Hz control (Menagerie's physics; Playground's: 5)
 ACTION_SCALE = 0.5  # rad per unit action, Playground's default
 # Command (forward m/s, lateral m/s, yaw rad/s) ranges, Playground's Go1 joystick.
 COMMAND_RANGE = ((-1.5, 1.5), (-0.8, 0.8), (-1.2, 1.2))
@@ -140,8 +153,9 @@ _N_OBS = sum(OBSERVATION_STRUCTURE.values())
 _CONTACT_SENSORS = (*(("geom", foot) for foot in FEET), ("body", TRUNK))
 
 
-def scene_path() -> Path:
-    """Menagerie's ``unitree_go1/scene.xml`` inside the installed assets package.
+def scene_path(physics: str = "menagerie") -> Path:
+    """Menagerie's ``unitree_go1/scene.xml`` (or, with ``physics="playground"``, Playground's
+    feet-only flat scene) inside the installed assets package.
 
     Raises:
         ImportError: one line naming the pip command, if the package or the file is missing.
@@ -152,7 +166,8 @@ def scene_path() -> Path:
             f"the Go1 needs {ASSETS_DISTRIBUTION}=={ASSETS_VERSION} (MuJoCo "
             f"Menagerie's unitree_go1), which is not installed: {INSTALL}"
         )
-    path = Path(next(iter(found.submodule_search_locations))) / SCENE
+    scene = PLAYGROUND_SCENE if physics == "playground" else SCENE
+    path = Path(next(iter(found.submodule_search_locations))) / scene
     if not path.is_file():
         raise ImportError(
             f"the Go1 model {path} is missing from {ASSETS_PACKAGE}; expected version "
@@ -162,8 +177,12 @@ def scene_path() -> Path:
 
 
 @functools.cache
-def _compiled_go1(scene: str = "flat") -> mujoco.MjModel:
-    spec = mujoco.MjSpec.from_file(str(scene_path()))
+def _compiled_go1(scene: str = "flat", physics: str = "menagerie") -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(scene_path(physics)))
+    if physics == "playground":
+        # Playground's own sensors go: the task reads its contact sensors at sensordata[:5]
+        for sensor in list(spec.sensors):
+            spec.delete(sensor)
     if scene == "rough":
         # The floor plane becomes the height field; its name, material and contact
         # parameters stay Menagerie's, so the contact sensors and friction are unchanged.
@@ -184,6 +203,8 @@ def _compiled_go1(scene: str = "flat") -> mujoco.MjModel:
             refname="floor",
             intprm=[1 << found, 0, 1],  # data "found", no reduction, one contact
         )
+    if physics == "playground":  # it has a tracking camera of its own, "track"
+        return spec.compile()
     # The tracking camera that agents/evaluate.py renders videos from.
     spec.body(TRUNK).add_camera(
         name="track",
@@ -194,13 +215,18 @@ def _compiled_go1(scene: str = "flat") -> mujoco.MjModel:
     return spec.compile()
 
 
-def go1_model(scene: str = "flat") -> mujoco.MjModel:
+def go1_model(scene: str = "flat", physics: str = "menagerie") -> mujoco.MjModel:
     """A fresh copy of the Go1 model: Menagerie's scene with contact sensors and a ``track``
     camera (compiled once per process: the meshes take a quarter of a second); ``scene="rough"``
-    has Playground's rough terrain for a floor (a height field up to 5 cm high)."""
+    has Playground's rough terrain for a floor (a height field up to 5 cm high);
+    ``physics="playground"`` is Playground's feet-only Go1 on its flat scene instead."""
     if scene not in SCENES:
         raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {scene!r}")
-    return copy.copy(_compiled_go1(scene))
+    if physics not in PHYSICS:
+        raise ValueError(f"physics must be one of {', '.join(PHYSICS)}, got {physics!r}")
+    if physics == "playground" and scene != "flat":
+        raise ValueError(f"physics='playground' has the flat scene only, got scene={scene!r}")
+    return copy.copy(_compiled_go1(scene, physics))
 
 
 # ---------------------------------------------------------------------------- task
@@ -217,6 +243,9 @@ class Go1Settings:
     reset_noise_scale: float
     dt: float
     command_schedule: str = "episode"
+    # the joint angles the action, the observation and the pose reward are centred on:
+    # Menagerie's "home", or Playground's with physics="playground"
+    home: FloatArray = field(default_factory=lambda: HOME)
 
     @classmethod
     def create(
@@ -229,6 +258,7 @@ class Go1Settings:
         reset_noise_scale: Any,
         dt: float,
         command_schedule: Any = "episode",
+        home: FloatArray = HOME,
     ) -> Go1Settings:
         fixed = None if command is None else tuple(_finite("command", command, (3,)).tolist())
         bounds = _finite("command_range", command_range, (3, 2))
@@ -249,6 +279,7 @@ class Go1Settings:
             reset_noise_scale=_positive("reset_noise_scale", reset_noise_scale, zero=True),
             dt=float(dt),
             command_schedule=command_schedule,
+            home=home,
         )
 
 
@@ -345,6 +376,7 @@ class Go1Task:
         self._zero = np.asarray(COMMAND_ZERO)
         self._terms = tuple((name, w * s.dt) for name, w in s.weights.items())
         self._inv_scale = 1.0 / s.action_scale
+        self.home = s.home
         self._inv_sigma = 1.0 / s.tracking_sigma
 
     def state_arrays(self) -> dict[str, np.ndarray]:
@@ -407,7 +439,7 @@ class Go1Task:
     def ctrl_of_action(self, action: np.ndarray) -> FloatArray:
         """Servo targets of actions in ``[-1, 1]`` (clipped): ``HOME + action_scale * a``."""
         a = np.minimum(np.maximum(action.astype(np.float64, copy=False), -1.0), 1.0)
-        return HOME + self.settings.action_scale * a
+        return self.home + self.settings.action_scale * a
 
     def observe(self, qpos: FloatArray, qvel: FloatArray, sensordata: FloatArray) -> FloatArray:
         """The observation ``(N, 52)``, parts as :data:`OBSERVATION_STRUCTURE`."""
@@ -417,7 +449,7 @@ class Go1Task:
                 gravity_in_trunk(quat),
                 qvel[:, 3:6],  # a free joint's angular velocity is in the body frame
                 to_trunk(quat, qvel[:, 0:3]),
-                qpos[:, 7:] - HOME,
+                qpos[:, 7:] - self.home,
                 qvel[:, 6:],
                 self.last_action,
                 self.command,
@@ -445,7 +477,7 @@ class Go1Task:
         gravity = gravity_in_trunk(quat)
         gyro = qvel[:, 3:6]
         velocity = to_trunk(quat, qvel[:, 0:3])
-        action = (ctrl - HOME) * self._inv_scale
+        action = (ctrl - self.home) * self._inv_scale
         contact = sensordata[:, :4] > 0
         finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
         terminated = ~finite | (gravity[:, 2] > 0.0) | (sensordata[:, 4] > 0)
@@ -465,7 +497,7 @@ class Go1Task:
             "action_rate": np.square(action - self.last_action).sum(axis=1),
             "energy": (np.abs(qvel[:, 6:]) * np.abs(force)).sum(axis=1),
             "feet_air_time": air,
-            "pose": np.exp(-(np.square(qpos[:, 7:] - HOME) * POSE_WEIGHTS).sum(axis=1)),
+            "pose": np.exp(-(np.square(qpos[:, 7:] - self.home) * POSE_WEIGHTS).sum(axis=1)),
             "termination": terminated.astype(np.float64),
         }
         self.air_time *= ~contact
@@ -531,6 +563,9 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             velocities at reset.
         scene: ``"flat"`` (Menagerie's floor plane) or ``"rough"`` (Playground's rough
             terrain, a height field up to 5 cm high; the robot starts 5 cm higher and drops).
+        physics: ``"menagerie"`` (Menagerie's Go1, 2 ms steps) or ``"playground"``
+            (Playground's feet-only Go1 and settings, 4 ms steps, 5 per env step, centred on
+            Playground's home pose; flat scene only; :data:`PHYSICS`).
         **kwargs: MujocoEnv's (render_mode, width, height, camera_name, ...).
 
     Example:
@@ -555,6 +590,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         reset_noise_scale: float = 0.1,
         scene: str = "flat",
         command_schedule: str = "episode",
+        physics: str = "menagerie",
         **kwargs: Any,
     ) -> None:
         utils.EzPickle.__init__(
@@ -567,8 +603,17 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             reset_noise_scale,
             scene,
             command_schedule,
+            physics,
             **kwargs,
         )
+        go1_model(scene, physics)  # the scene and physics checked, one line each
+        self.scene, self.physics = scene, physics
+        kwargs.setdefault("default_camera_config", {"trackbodyid": 1, "distance": 2.0})
+        frame_skip = round(CONTROL_DT / TIMESTEP[physics])
+        path = str(scene_path(physics))
+        MujocoEnv.__init__(self, path, frame_skip, observation_space=None, **kwargs)
+        self._check_model()
+        self.init_qpos = self.model.keyframe("home").qpos.copy()
         self.task_settings = Go1Settings.create(
             command,
             command_range,
@@ -576,16 +621,10 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             tracking_sigma,
             action_scale,
             reset_noise_scale,
-            dt=FRAME_SKIP * 0.002,
+            dt=frame_skip * TIMESTEP[physics],
             command_schedule=command_schedule,
+            home=HOME if physics == "menagerie" else self.init_qpos[7:].copy(),
         )
-        if scene not in SCENES:
-            raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {scene!r}")
-        self.scene = scene
-        kwargs.setdefault("default_camera_config", {"trackbodyid": 1, "distance": 2.0})
-        MujocoEnv.__init__(self, str(scene_path()), FRAME_SKIP, observation_space=None, **kwargs)
-        self._check_model()
-        self.init_qpos = self.model.keyframe("home").qpos.copy()
         if scene == "rough":
             self.init_qpos[2] += ROUGH_TERRAIN_SIZE[2]  # above the highest bump
         self.task = Go1Task(self.task_settings)
@@ -595,7 +634,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         self.action_space = spaces.Box(-1.0, 1.0, (12,), np.float32)
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = go1_model(self.scene)
+        model = go1_model(self.scene, self.physics)
         # As MujocoEnv does: grow, never shrink, the offscreen framebuffer to the render size.
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
@@ -605,10 +644,11 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         model = self.model
         actuators = tuple(model.actuator(i).name for i in range(model.nu))
         joints = tuple(model.joint(int(j)).name for j in model.actuator_trnid[:, 0])
-        if actuators != ACTUATORS or joints != CHANNELS or model.opt.timestep != 0.002:
+        step = TIMESTEP[self.physics]
+        if actuators != ACTUATORS or joints != CHANNELS or model.opt.timestep != step:
             raise ValueError(
-                f"the Go1 model must have actuators {ACTUATORS} on joints {CHANNELS} at 2 ms "
-                f"steps, got {actuators} on {joints} at {model.opt.timestep} s"
+                f"the Go1 model must have actuators {ACTUATORS} on joints {CHANNELS} at "
+                f"{step * 1000:g} ms steps, got {actuators} on {joints} at {model.opt.timestep} s"
             )
 
     # MujocoEnv annotates the reward as np.float64; SB3's checker wants a Python float.
