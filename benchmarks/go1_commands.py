@@ -1,0 +1,278 @@
+"""The command-following study of the Go1: four arms on MuJoCo Playground's command schedule,
+each checkpoint evaluated on the command suite (agents.commands); tables, a figure and the
+targets into docs/go1.md (between its ``go1-commands`` markers) and the README's summary.
+
+    python -m benchmarks.go1_commands [--out benchmarks/results]
+
+The arms (variants of benchmarks/variants.yaml): ``cmd_raw``, the joint-target twin around
+home; ``cmd_steer``, the foot-space CPG with learned step directions; ``prior_raw``, the twin
+as joint-target residuals around the command prior's trot; ``prior_cpg``, the foot-space CPG
+around the prior. Errors and falls are IQMs over seeds of each run's mean over the suite's 29
+episodes, with 95 % stratified bootstrap intervals; P(X better) is the probability of
+improvement on the planar error (lower is better), rliable's, with its interval. The
+references: the prior open loop (action 0 of ``prior_cpg``, and of ``prior_raw``: the same
+trajectory) and standing at home (action 0 of the twin), on the same suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.report import replace_block
+from benchmarks.stats import improvement_ci, iqm_ci
+from benchmarks.studies import (
+    RESULTS,
+    config_sha,
+    read_results,
+    results_path,
+    variant_config,
+    writes_docs,
+)
+
+__all__ = ["ARMS", "first_reached", "main"]
+
+ROOT = Path(__file__).resolve().parents[1]
+START, END = "<!-- go1-commands:start -->", "<!-- go1-commands:end -->"
+ARMS = {
+    "cmd_raw": "joint targets",
+    "cmd_steer": "foot-space CPG, steering",
+    "prior_raw": "prior + joint residuals",
+    "prior_cpg": "prior + foot-space CPG",
+}
+SEEDS = range(10)
+TARGET = 0.25  # m/s of planar error: "follows its commands"
+LIN, YAW = "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel"
+REFERENCES = {
+    "prior open loop": "go1_prior_open_loop_suite.json",
+    "standing at home": "go1_stand_suite.json",
+}
+
+
+def runs(out: Path) -> dict[str, dict[int, dict[int, dict[str, Any]]]]:
+    """``{variant: {seed: {checkpoint: record}}}`` of the current configs."""
+    found: dict[str, dict[int, dict[int, dict[str, Any]]]] = {}
+    for variant in ARMS:
+        sha = config_sha(variant_config("go1", variant, 0, 1))
+        per_seed: dict[int, dict[int, dict[str, Any]]] = {}
+        for seed in SEEDS:
+            records = [r for r in read_results(results_path(out, "go1", variant, seed))
+                       if r.get("config_sha") == sha]  # fmt: skip
+            if records:
+                per_seed[seed] = {int(r["checkpoint"]): r for r in records}
+        found[variant] = per_seed
+    return found
+
+
+def at(per_seed: dict[int, dict[int, dict[str, Any]]], step: int) -> list[dict[str, Any]]:
+    return [by_step[step] for by_step in per_seed.values() if step in by_step]
+
+
+def first_reached(by_step: dict[int, dict[str, Any]], target: float = TARGET) -> tuple[int, float]:
+    """The first checkpoint whose planar error is at most ``target`` and its training wall
+    time (s); ``(0, nan)`` if none is.
+
+    Example:
+        >>> first_reached({100: {LIN: 0.3, "train_wall_s": 5.0}, 200: {LIN: 0.2,
+        ...                "train_wall_s": 9.0}})
+        (200, 9.0)
+    """
+    for step in sorted(by_step):
+        if by_step[step][LIN] <= target:
+            return step, float(by_step[step]["train_wall_s"])
+    return 0, float("nan")
+
+
+def _cell(records: list[dict[str, Any]], key: str, scale: float = 1.0, fmt: str = ".3f") -> str:
+    if not records:
+        return ""
+    point, lo, hi = iqm_ci(np.array([scale * r[key] for r in records]))
+    return f"{point:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
+
+
+def _p_better(x: list[dict[str, Any]], y: list[dict[str, Any]]) -> tuple[float, float, float]:
+    return improvement_ci(-np.array([r[LIN] for r in x]), -np.array([r[LIN] for r in y]))
+
+
+def references(out: Path) -> dict[str, dict[str, Any]]:
+    found = {}
+    for name, file in REFERENCES.items():
+        path = out / file
+        if path.is_file():
+            found[name] = json.loads(path.read_text())
+    return found
+
+
+def tables(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
+    steps = sorted({s for per_seed in found.values() for by in per_seed.values() for s in by})
+    lines = []
+    for key, what in ((LIN, "planar velocity error (m/s)"), (YAW, "yaw-rate error (rad/s)")):
+        lines += [
+            "| steps | " + " | ".join(f"{name}: {what}" for name in ARMS.values()) + " |",
+            "| ---: " * (len(ARMS) + 1) + "|",
+        ]
+        for step in steps:
+            cells = [_cell(at(found[v], step), key) for v in ARMS]
+            counts = {len(at(found[v], step)) for v in ARMS} - {0}
+            n = f" (n={'/'.join(str(len(at(found[v], step))) for v in ARMS)})" if counts else ""
+            lines.append(f"| {step:,}{n} | " + " | ".join(cells) + " |")
+        for name, ref in refs.items():
+            lines.append(f"| {name} | " + " | ".join([f"{ref[key]:.3f}"] * len(ARMS)) + " |")
+        lines.append("")
+    lines += [
+        "| steps | " + " | ".join(f"{name}: fallen, return" for name in ARMS.values()) + " |",
+        "| ---: " * (len(ARMS) + 1) + "|",
+    ]
+    for step in steps:
+        cells = []
+        for v in ARMS:
+            records = at(found[v], step)
+            fallen, ret = _cell(records, "fall_rate", 100, ".1f"), _cell(records, "mean_return")
+            cells.append(f"{fallen} %, {ret}" if records else "")
+        lines.append(f"| {step:,} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def reach_table(found: dict[str, dict[int, dict[int, dict[str, Any]]]]) -> str:
+    lines = [
+        f"| arm | seeds at {TARGET} m/s or better | first checkpoint per seed | training wall "
+        "time per seed (s) |",
+        "| --- | ---: | --- | --- |",
+    ]
+    for v, name in ARMS.items():
+        reached = [first_reached(by) for by in found[v].values()]
+        if not reached:
+            continue
+        ok = [r for r in reached if r[0]]
+        steps = ", ".join(f"{s:,}" if s else "not reached" for s, _ in reached)
+        walls = ", ".join(f"{w:.0f}" if s else "-" for s, w in reached)
+        lines.append(f"| {name} | {len(ok)} of {len(reached)} | {steps} | {walls} |")
+    return "\n".join(lines)
+
+
+def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
+    """The issue's targets, each met or missed with its number."""
+
+    def verdict(ok: bool) -> str:
+        return "**met**" if ok else "**missed**"
+
+    out = []
+    prior = refs.get("prior open loop")
+    if prior is not None:
+        stand = next(r for r in prior["suite"] if r["label"] == "stand")
+        drift = next(e for e in prior["episodes"] if e.get("label") == "stand")["forward_speed"]
+        out.append(
+            f"- Open loop, action 0 with the prior, over the suite: planar error "
+            f"{prior[LIN]:.3f} m/s (target 0.30: {verdict(prior[LIN] <= 0.30)}), yaw error "
+            f"{prior[YAW]:.3f} rad/s (0.45: {verdict(prior[YAW] <= 0.45)}), falls "
+            f"{100 * prior['fall_rate']:.0f} % (none: {verdict(prior['fall_rate'] == 0)}), "
+            f"standing: planar error {stand['tracking_error_lin_vel']:.3f} m/s, forward drift "
+            f"{abs(drift):.3f} m/s (0.05: "
+            f"{verdict(stand['tracking_error_lin_vel'] <= 0.05)})."
+        )
+    cpg, raw = found["prior_cpg"], found["prior_raw"]
+    last = max((s for by in cpg.values() for s in by if s <= 1_000_000), default=None)
+    if last is not None:
+        records = at(cpg, last)
+        lin, yaw = (iqm_ci(np.array([r[k] for r in records]))[0] for k in (LIN, YAW))
+        falls = iqm_ci(np.array([r["fall_rate"] for r in records]))[0]
+        out.append(
+            f"- prior_cpg at {last:,} (n={len(records)}): planar error {lin:.3f} m/s (target "
+            f"0.20: {verdict(lin <= 0.20)}), yaw error {yaw:.3f} rad/s (0.25: "
+            f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
+        )
+    twins = {v: found[v] for v in ("cmd_raw", "prior_raw") if found[v]}
+    if twins and cpg:
+        cpg_steps = [first_reached(by)[0] for by in cpg.values()]
+        best_twin, twin_steps = None, []
+        for v, per_seed in twins.items():
+            steps = [first_reached(by)[0] for by in per_seed.values()]
+            if best_twin is None or _median_reach(steps) < _median_reach(twin_steps):
+                best_twin, twin_steps = v, steps
+        c, t = _median_reach(cpg_steps), _median_reach(twin_steps)
+        out.append(
+            f"- prior_cpg reaches {TARGET} m/s in at most a third of the steps of the best twin "
+            f"({best_twin}): {verdict(c <= t / 3)} (median first checkpoint {_steps(c)} against "
+            f"{_steps(t)})."
+        )
+    if at(cpg, 200_000) and at(raw, 200_000):
+        p, lo, hi = _p_better(at(cpg, 200_000), at(raw, 200_000))
+        out.append(
+            f"- prior_cpg ahead of prior_raw at 200k with P(improvement) > 0.75 on the planar "
+            f"error: {verdict(p > 0.75)} (P = {p:.2f} [{lo:.2f}, {hi:.2f}])."
+        )
+    return "\n".join(out)
+
+
+def _median_reach(steps: list[int]) -> float:
+    """The median first checkpoint over seeds, a seed that never reached counting as inf."""
+    return float(np.median([s if s else np.inf for s in steps])) if steps else np.inf
+
+
+def _steps(value: float) -> str:
+    return "not reached" if not np.isfinite(value) else f"{value:,.0f}"
+
+
+def figure(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any],
+           path: Path) -> None:  # fmt: skip
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), dpi=100, layout="constrained")
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    keys = ((LIN, "planar velocity error (m/s)", 1.0), (YAW, "yaw-rate error (rad/s)", 1.0),
+            ("fall_rate", "episodes fallen (%)", 100.0))  # fmt: skip
+    for ax, (key, label, scale) in zip(axes, keys, strict=True):
+        for k, (v, name) in enumerate(ARMS.items()):
+            steps = sorted({s for by in found[v].values() for s in by})
+            if not steps:
+                continue
+            mids = [iqm_ci(np.array([scale * r[key] for r in at(found[v], s)]))[0] for s in steps]
+            ax.plot(steps, mids, "-o", color=colours[k], label=name, lw=1.5, ms=4)
+            for by in found[v].values():
+                xs = sorted(by)
+                ax.plot(xs, [scale * by[s][key] for s in xs], color=colours[k], alpha=0.25, lw=0.8)
+        for j, (name, ref) in enumerate(refs.items()):
+            ax.axhline(scale * ref[key], color="grey", ls=("--", ":")[j % 2], lw=1, label=name)
+        if key == LIN:
+            ax.axhline(TARGET, color="black", lw=0.8, alpha=0.5)
+        ax.set_xscale("log")
+        ax.set_xlabel("PPO steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Go1 on Playground's command schedule, evaluated on the command suite "
+                 "(IQM over seeds; thin lines: seeds)", fontsize=11)  # fmt: skip
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    parser.add_argument(
+        "--out", type=Path, default=RESULTS, help="results folder (docs/go1.md is written from "
+        "the committed results only)",
+    )  # fmt: skip
+    args = parser.parse_args(argv)
+    found, refs = runs(args.out), references(args.out)
+    body = "\n\n".join([
+        "![command tracking of the four arms](go1_commands.png)",
+        tables(found, refs), reach_table(found), targets(found, refs),
+    ])  # fmt: skip
+    docs = writes_docs(args.out)
+    figure(found, refs, (ROOT / "docs" if docs else args.out) / "go1_commands.png")
+    if docs:
+        replace_block(ROOT / "docs" / "go1.md", START, END, body)
+    print(body)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
