@@ -101,7 +101,7 @@ def atomic_write(path: str | Path, data: bytes | str) -> None:
 
 def _cpu() -> str:
     """The processor's model name (Linux), else the architecture: results trained on another
-    processor may differ in the last bits (README, "Same seed, same numbers")."""
+    processor may differ in the last bits (docs/training.md, "Same seed, same numbers")."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):

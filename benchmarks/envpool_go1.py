@@ -96,9 +96,9 @@ def ceiling(physics: str, steps: int) -> float:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.envpool_go1")
     parser.add_argument("--envpool-python", required=True, help="a Python with envpool 1.2.5")
-    parser.add_argument("--envs", type=int, default=16)
+    parser.add_argument("--envs", type=int, default=16, help="envs per arm (default 16)")
     parser.add_argument("--steps", type=int, default=400, help="env steps per round")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=5, help="rounds; each arm's best counts")
     args = parser.parse_args(argv)
     os.sched_setaffinity(0, {0})
     os.environ["OMP_NUM_THREADS"] = "1"

@@ -1,4 +1,4 @@
-# the 5-joint swimmer under CPG control (position mode, see README's action tables).
+# the 5-joint swimmer under CPG control (position mode, see the action tables of docs/robots.md).
 # Offsets fixed at 0 (the swimmer is symmetric; fewer actions learn faster); PPO as RL Zoo's
 # Swimmer set but with a smaller initial action noise, gamma 0.995, gae_lambda 0.95 and 20
 # epochs, which learned fastest of the variants tried (docs/benchmarks.md).

@@ -1,5 +1,5 @@
 # RL Baselines3 Zoo hyperparameters for a cpg_env robot (tried with rl_zoo3 2.9.2, SB3 2.9.2,
-# gymnasium 1.4.0, torch 2.13.0+cpu; the README's "Working beside other tools" has the install):
+# gymnasium 1.4.0, torch 2.13.0+cpu; docs/training.md's "Working beside other tools" has the install):
 #
 #   python -m rl_zoo3.train --algo ppo --env cpg_env/Swimmer-v0 --gym-packages cpg_env \
 #       --conf-file examples/rl_zoo_ppo.yml -f logs

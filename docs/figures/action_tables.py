@@ -1,4 +1,4 @@
-"""Print the action layout of every registered CPG robot as Markdown tables (for the README).
+"""Print the action layout of every registered CPG robot as Markdown tables (docs/robots.md).
 
 python docs/figures/action_tables.py
 """
