@@ -67,10 +67,11 @@ CASES = {
     "dummy": ("swimmer_cpg", ()),
     "dummy_contacts": ("ant_cpg", ("n_envs=2",)),
     "batched": ("go1_raw", ("n_envs=4",)),
+    # the command prior on Playground's schedule: commands redrawn from each env's generator
+    "batched_commands": ("go1_prior_cpg", ("n_envs=4",)),
 }
 
 
-@pytest.mark.slow
 @pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_stopped_and_resumed_equals_never_stopped(case, tmp_path):

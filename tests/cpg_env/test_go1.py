@@ -355,3 +355,59 @@ def test_mixed_servo_and_motor_model_in_position_mode():
     np.testing.assert_array_equal(model.actuator_gainprm[:, 0], [30.0, 5.0])  # kp / gear
     np.testing.assert_array_equal(model.actuator_biasprm[:, 1:3], [[-30, -2], [-2.5, -0.25]])
     assert env.actuator_kinds == ("servo", "motor")
+
+
+def test_playground_physics_is_playgrounds_feet_only_model_and_settings():
+    env = gym.make("cpg_env/Go1Raw-v0", physics="playground", reset_noise_scale=0.0)
+    robot = env.unwrapped
+    model = robot.model
+    assert robot.frame_skip == 5 and model.opt.timestep == 0.004 and robot.dt == 0.02
+    assert model.opt.iterations == 1 and model.opt.ls_iterations == 5
+    np.testing.assert_array_equal(model.actuator_gainprm[:, 0], 35.0)
+    np.testing.assert_array_equal(model.dof_damping[6:], 0.5)
+    home = model.keyframe("home").qpos[7:]
+    np.testing.assert_array_equal(home[[0, 3, 6, 9]], [0.1, -0.1, 0.1, -0.1])
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs[9:21], 0.0)  # joint angles minus Playground's home
+    for _ in range(50):  # zero action holds Playground's home pose, on four feet
+        obs, *_ = env.step(np.zeros(12))
+    np.testing.assert_array_equal(obs[48:52], 1.0)
+    assert model.nsensor == 5 and abs(obs[9:21]).max() < 0.25  # kp 35: the calves sag 0.2 rad
+    # only the feet collide with the floor: the trunk's contact sensor never fires
+    assert not any(model.geom_contype[g] or model.geom_conaffinity[g]
+                   for g in range(model.ngeom) if model.geom_bodyid[g] == 1)  # fmt: skip
+
+
+def test_playground_physics_in_the_vector_env_equals_the_single_env():
+    kwargs = {"physics": "playground", "command_schedule": "playground"}
+    envs = gym.make_vec("cpg_env/Go1Raw-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        **kwargs)  # fmt: skip
+    singles = [gym.make("cpg_env/Go1Raw-v0", **kwargs) for _ in range(2)]
+    obs, _ = envs.reset(seed=4)
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(env.reset(seed=4 + i)[0], obs[i])
+    rng = np.random.default_rng(1)
+    steps = 0
+    for steps in range(1, 61):  # noqa: B007  (counted for the check below)
+        actions = rng.uniform(-0.2, 0.2, (2, 12))
+        obs, reward, terminated, *_ = envs.step(actions)
+        for i, env in enumerate(singles):
+            o, r, *_ = env.step(actions[i])
+            np.testing.assert_array_equal(env.unwrapped.data.qpos, envs.physics.qpos[i])
+            np.testing.assert_allclose(o, obs[i], rtol=0, atol=1e-12)
+            assert abs(r - reward[i]) < 1e-12
+        if terminated.any():  # the next step would reset it in the vector env only
+            break
+    assert steps > 20
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"physics": "mjx"}, "physics must be one of menagerie, playground"),
+        ({"physics": "playground", "scene": "rough"}, "flat scene only"),
+    ],
+)
+def test_bad_physics_is_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("cpg_env/Go1Raw-v0", **kwargs)

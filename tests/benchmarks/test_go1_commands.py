@@ -1,0 +1,66 @@
+"""benchmarks/go1_commands.py on results written by hand: the checkpoint each seed first reaches
+the planar-error target, the targets' verdicts and the tables."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+go1_commands = pytest.importorskip("benchmarks.go1_commands")
+studies = pytest.importorskip("benchmarks.studies")
+
+
+def write(out: Path, variant: str, seed: int, errors: dict[int, float]) -> None:
+    sha = studies.config_sha(studies.variant_config("go1", variant, seed, 1))
+    lines = [
+        json.dumps(
+            {
+                "robot": "go1",
+                "variant": variant,
+                "seed": seed,
+                "checkpoint": step,
+                "train_wall_s": step / 1000,
+                "config_sha": sha,
+                "mean_return": 10.0,
+                "fall_rate": 0.0,
+                "mean_tracking_error_lin_vel": err,
+                "mean_tracking_error_ang_vel": err,
+            }
+        )  # fmt: skip
+        for step, err in errors.items()
+    ]
+    (out / f"go1_{variant}_s{seed}.jsonl").write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.slow  # rliable's bootstraps, a few seconds each
+def test_first_reached_and_the_targets_verdicts(tmp_path):
+    # prior_cpg reaches 0.25 at 100k on both seeds, prior_raw at 500k and never
+    for seed in (1, 2):
+        write(tmp_path, "prior_cpg", seed, {100_000: 0.24, 200_000: 0.2, 1_000_000: 0.15})
+    write(tmp_path, "prior_raw", 1, {100_000: 0.4, 200_000: 0.3, 500_000: 0.25})
+    write(tmp_path, "prior_raw", 2, {100_000: 0.5, 200_000: 0.45, 500_000: 0.3})
+    found = go1_commands.runs(tmp_path)
+    assert go1_commands.first_reached(found["prior_raw"][1]) == (500_000, 500.0)
+    assert go1_commands.first_reached(found["prior_raw"][2])[0] == 0
+    text = go1_commands.targets(found, {})
+    assert "planar error 0.150 m/s (target 0.20: **met**)" in text
+    assert "(prior_raw): **met** (median first checkpoint 100,000 against not reached)" in text
+    assert "P(improvement) > 0.75 on the planar error: **met** (P = 1.00" in text
+    reach = go1_commands.reach_table(found)
+    assert "| prior + joint residuals | 1 of 2 | 500,000, not reached | 500, - |" in reach
+    tables = go1_commands.tables(found, {})
+    assert "| 1,000,000 (n=0/0/0/2) |" in tables
+
+
+def test_records_of_another_config_are_left_out(tmp_path):
+    write(tmp_path, "prior_cpg", 1, {100_000: 0.2})
+    path = tmp_path / "go1_prior_cpg_s1.jsonl"
+    record = json.loads(path.read_text())
+    record["config_sha"] = "0000000000"
+    path.write_text(json.dumps(record) + "\n")
+    assert go1_commands.runs(tmp_path)["prior_cpg"] == {}
