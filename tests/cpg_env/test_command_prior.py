@@ -148,6 +148,7 @@ def test_action_zero_of_the_twin_is_the_prior_trajectory():
     assert not np.array_equal(before, layer(twin)._commands)
 
 
+@pytest.mark.slow  # 300 steps of four envs, twice
 @pytest.mark.parametrize("kwargs", [PRIOR, TWIN], ids=["prior", "twin"])
 def test_vector_env_is_the_single_env_bit_for_bit_with_redraws(kwargs):
     kwargs = {**kwargs, "command_schedule": "playground"}
@@ -247,6 +248,7 @@ def test_a_bad_reset_command_is_refused():
         env.reset(seed=0, options={"command": (0.1, float("nan"), 0.0)})
 
 
+@pytest.mark.slow  # both checkers, each with its own rollouts
 @pytest.mark.parametrize("kwargs", [PRIOR, TWIN], ids=["prior", "twin"])
 def test_gymnasium_and_sb3_check_env(kwargs):
     env = gym.make(ENV_ID, **kwargs, command_schedule="playground")
