@@ -11,7 +11,10 @@ around the prior. Errors and falls are IQMs over seeds of each run's mean over t
 episodes, with 95 % stratified bootstrap intervals; P(X better) is the probability of
 improvement on the planar error (lower is better), rliable's, with its interval. The
 references: the prior open loop (action 0 of ``prior_cpg``, and of ``prior_raw``: the same
-trajectory) and standing at home (action 0 of the twin), on the same suite.
+trajectory) and standing at home (action 0 of the twin), on the same suite. Smoothness and
+energy of the applied forces (agents.metrics, IQM over seeds): Sm, CAPS smoothness (lower is
+smoother), jerk, the mean |second difference| of the forces per physics step (N m), and the
+cost of transport over the path walked.
 """
 
 from __future__ import annotations
@@ -124,6 +127,21 @@ def tables(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
             lines.append(f"| {name} | " + " | ".join([f"{ref[key]:.3f}"] * len(ARMS)) + " |")
         lines.append("")
     lines += [
+        "| steps | " + " | ".join(f"{name}: Sm, jerk, CoT" for name in ARMS.values()) + " |",
+        "| ---: " * (len(ARMS) + 1) + "|",
+    ]
+    for step in steps:
+        cells = []
+        for v in ARMS:
+            records = at(found[v], step)
+            cells.append(", ".join(
+                f"{iqm_ci(np.array([r[k] for r in records]))[0]:{fmt}}"
+                for k, fmt in (("mean_smoothness_sm", ".4f"), ("mean_command_jerk", ".3f"),
+                               ("mean_cost_of_transport", ".2f"))
+            ) if records else "")  # fmt: skip
+        lines.append(f"| {step:,} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
         "| steps | " + " | ".join(f"{name}: fallen, return" for name in ARMS.values()) + " |",
         "| ---: " * (len(ARMS) + 1) + "|",
     ]
