@@ -23,6 +23,14 @@ from agents.config import EVAL_SEED, registry_id
 from agents.errors import ConfigError
 from agents.plots import plot_episode
 from agents.protocols import Policy
+from agents.video import (
+    DEFAULT_VIDEO_FPS,
+    EpisodeLines,
+    Recorder,
+    apply_quality,
+    resolve_quality,
+    stride_for,
+)
 
 __all__ = [
     "evaluate",
@@ -62,25 +70,6 @@ def channel_actuators(env: gym.Env) -> np.ndarray:
     except AttributeError:
         robot: Any = env.unwrapped
         return np.arange(robot.model.nu)
-
-
-class Recorder:
-    """Rendered frames of the first ``limit`` env steps, with a progress bar on stderr."""
-
-    def __init__(self, limit: int) -> None:
-        from tqdm import tqdm
-
-        self.limit = limit
-        self.frames: list[Any] = []  # RGB arrays, as imageio's stubs type them
-        self.bar = tqdm(total=limit, desc="rendering video", unit="frame")
-
-    def add(self, env: gym.Env) -> None:
-        if len(self.frames) < self.limit:
-            self.frames.append(env.render())
-            self.bar.update()
-
-    def close(self) -> None:
-        self.bar.close()
 
 
 def force_limits(model: mujoco.MjModel) -> np.ndarray:
@@ -266,6 +255,8 @@ def evaluate(
     *,
     camera: str | None = None,
     video_frames: int | None = None,
+    video_quality: str = "auto",
+    video_fps: float = DEFAULT_VIDEO_FPS,
     perturbations: tuple[perturb.Perturbation, ...] = (),
     suite: Sequence[SuiteEntry] | None = None,
     episode_steps: int | None = None,
@@ -281,7 +272,9 @@ def evaluate(
     the episode's length.
 
     ``video``: an MP4 of the first ``video_frames`` env steps of the first episode (default
-    all of it), rendered headless from ``camera`` (default the robot's tracking camera).
+    all of it), rendered headless from ``camera`` (default the robot's tracking camera) at
+    ``video_quality`` (:mod:`agents.video`: ``"auto"`` is ``"fast"`` on software OpenGL), one
+    frame every env step or every few, for about ``video_fps`` frames per simulated second.
     ``plot``: a PNG of the first episode's CPG outputs (or motor commands) and joint angles.
     The ``mean_*`` entries are means over episodes (``mean_max_command_jump`` too: the mean
     of each episode's largest jump); ``mean_cost_of_transport`` is ``inf`` if any episode did
@@ -295,12 +288,15 @@ def evaluate(
         os.environ.setdefault("MUJOCO_GL", "egl")
         env_kwargs.update(render_kwargs(env_id, env_kwargs, camera))
     env = perturb.make_env(env_id, env_kwargs, perturbations)
+    fps = float(env.metadata.get("render_fps", 25))
     if video is not None:
+        apply_quality(robot_model(env), resolve_quality(video_quality))
         limit = video_frames or (env.spec.max_episode_steps if env.spec else None) or 1000
-        recorder = Recorder(limit)
+        recorder = Recorder(limit, stride_for(fps, video_fps))
     if commands is not None:
         check_sequence(env, commands)
     entries: Sequence[SuiteEntry | None] = [None] * episodes if suite is None else suite
+    progress = EpisodeLines(len(entries))
     try:
         results = []
         for k, entry in enumerate(entries):
@@ -311,14 +307,16 @@ def evaluate(
             if entry is not None:
                 result = {"label": entry.label, **result}
             results.append(result)
+            progress.update()
     finally:
+        progress.close()
         if recorder is not None:
             recorder.close()
     if video is not None and recorder is not None:
         import imageio.v2 as imageio
 
         video.parent.mkdir(parents=True, exist_ok=True)
-        imageio.mimsave(video, recorder.frames, fps=env.metadata.get("render_fps", 25))
+        imageio.mimsave(video, recorder.frames, fps=fps / recorder.stride)
     if plot is not None:
         names = [robot_model(env).joint(int(robot_model(env).actuator_trnid[i, 0])).name
                  for i in channel_actuators(env)]  # fmt: skip

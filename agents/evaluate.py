@@ -2,6 +2,8 @@
 
     python -m agents.evaluate RUN_DIR [--episodes N] [--seed S] [--stochastic] [--best]
         [--json PATH] [--video PATH.mp4] [--video-frames N] [--camera NAME] [--plot PATH.png]
+        [--video-quality auto|fast|full] [--video-fps FPS] [--commands 'VX,VY,WZ@T; ...']
+        [--suite]
     python -m agents.evaluate --open-loop ENV_ID [--params YAML] [--episodes N] [--json PATH]
     (either) [--perturb NAME[=VALUE] ...]: pushes, payload, friction, ... of agents.perturb
 
@@ -29,6 +31,7 @@ from agents.errors import ConfigError
 from agents.protocols import Policy
 from agents.rundir import load_run_config
 from agents.threads import DEFAULT_TORCH_THREADS, set_torch_threads
+from agents.video import DEFAULT_VIDEO_FPS, VIDEO_QUALITIES
 
 __all__ = ["main"]
 
@@ -128,6 +131,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--camera", metavar="NAME", help=f"model camera of the video (default {TRACK_CAMERA!r})"
     )
+    parser.add_argument(
+        "--video-quality", choices=VIDEO_QUALITIES, default="auto", help="fast: no shadows, "
+        "reflections or anti-aliasing (about 10x as fast on a CPU); full: MuJoCo's look; auto "
+        "(default): fast on software OpenGL, full elsewhere",
+    )  # fmt: skip
+    parser.add_argument(
+        "--video-fps", type=float, default=DEFAULT_VIDEO_FPS, metavar="FPS", help="frames per "
+        f"simulated second (default {DEFAULT_VIDEO_FPS:g}: every other step of a 50 Hz robot); "
+        "the MP4 plays in real time",
+    )  # fmt: skip
     parser.add_argument("--plot", type=Path, help="PNG of outputs and joint angles, episode 1")
     parser.add_argument(
         "--commands", metavar="'VX,VY,WZ@T; ...'", help="a commanded robot (the Go1): play this "
@@ -149,8 +162,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("give a RUN_DIR, or --open-loop ENV_ID")
     if args.params is not None and args.open_loop is None:
         parser.error("--params goes with --open-loop")
-    if args.video is None and (args.video_frames is not None or args.camera is not None):
-        parser.error("--video-frames and --camera go with --video")
+    video_options = (args.video_frames, args.camera, args.video_quality != "auto" or None,
+                     args.video_fps != DEFAULT_VIDEO_FPS or None)  # fmt: skip
+    if args.video is None and any(o is not None for o in video_options):
+        parser.error("--video-frames, --camera, --video-quality and --video-fps go with --video")
+    if not args.video_fps > 0 or args.video_fps != args.video_fps:
+        parser.error(f"--video-fps must be a number > 0, got {args.video_fps}")
     if args.suite and args.commands is not None:
         parser.error("--suite runs its own commands: give --suite or --commands")
     return args
@@ -201,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
             args.plot,
             camera=args.camera,
             video_frames=args.video_frames,
+            video_quality=args.video_quality,
+            video_fps=args.video_fps,
             perturbations=tuple(args.perturb),
             suite=command_suite() if args.suite else None,
             episode_steps=SUITE_STEPS if args.suite else None,
