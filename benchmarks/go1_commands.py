@@ -1,6 +1,7 @@
 """The command-following study of the Go1: four arms on MuJoCo Playground's command schedule,
 each checkpoint evaluated on the command suite (agents.commands); tables, a figure and the
-targets into docs/go1.md (between its ``go1-commands`` markers) and the README's summary.
+targets into docs/go1.md, and a table at 1M into the README (between their ``go1-commands``
+markers).
 
     python -m benchmarks.go1_commands [--out benchmarks/results]
 
@@ -272,6 +273,28 @@ def figure(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
     plt.close(fig)
 
 
+def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
+    """The README's table: every arm at 1M (IQM over seeds) and the references."""
+    step = 1_000_000
+    lines = [
+        "| arm (at 1M steps, suite) | seeds | planar error (m/s) | yaw-rate error (rad/s) | "
+        "fallen | Sm of the forces |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for v, name in ARMS.items():
+        records = at(found[v], step)
+        if not records:
+            continue
+        lin, yaw, falls, sm = (iqm_ci(np.array([r[k] for r in records]))[0] for k in
+                               (LIN, YAW, "fall_rate", "mean_smoothness_sm"))  # fmt: skip
+        lines.append(f"| {name} (`{v}`) | {len(records)} | {lin:.3f} | {yaw:.3f} | "
+                     f"{100 * falls:.0f} % | {sm:.4f} |")  # fmt: skip
+    for name, ref in refs.items():
+        falls, sm = 100 * ref["fall_rate"], ref["mean_smoothness_sm"]
+        lines.append(f"| {name} | | {ref[LIN]:.3f} | {ref[YAW]:.3f} | {falls:.0f} % | {sm:.4f} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     parser.add_argument(
@@ -288,6 +311,7 @@ def main(argv: list[str] | None = None) -> int:
     figure(found, refs, (ROOT / "docs" if docs else args.out) / "go1_commands.png")
     if docs:
         replace_block(ROOT / "docs" / "go1.md", START, END, body)
+        replace_block(ROOT / "README.md", START, END, summary(found, refs))
     print(body)
     return 0
 
