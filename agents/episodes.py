@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids that agents name
-from agents import metrics, perturb
+from agents import gait, metrics, perturb
 from agents.commands import CommandSequence, SuiteEntry
 from agents.config import EVAL_SEED, registry_id
 from agents.errors import ConfigError
@@ -108,6 +108,8 @@ def run_episode(
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
     commanded = "command" in info  # a velocity-command task: it walks any way in the plane
+    feet = gait.feet_of(robot)
+    contacts: list[np.ndarray] = []
     position = data.qpos[:2].copy()  # every robot's free or slide joints lead with x (and y)
     start_x, path = float(info.get("x_position", position[0])), 0.0
     total, length, speeds, forces, velocities, targets, angles = 0.0, 0, [], [], [], [], []
@@ -139,6 +141,8 @@ def run_episode(
         if "cpg_output" in info:
             targets.extend(info["cpg_output"])
         angles.append(data.qpos[joints].copy())
+        if feet is not None:
+            contacts.append(gait.contacts_of(data, feet))
         # Body 1 is every robot's torso: its z axis pointing down means it lies on its back.
         flipped |= bool(data.xmat[1, 8] < 0.0)
         if recorder is not None:
@@ -148,6 +152,11 @@ def run_episode(
     frequencies, sm_terms = metrics.smoothness_spectrum(force, rate)
     # Forward progress; of a commanded robot the path walked in the plane, whichever way.
     distance = path if commanded else float(info["x_position"]) - start_x
+    walked = {}
+    if feet is not None:
+        speed = abs(distance) / (length * robot.dt)
+        walked = {"gait": gait.analyse(np.array(contacts), robot.dt, speed, feet)}
+        windows = gait.windows(np.array(contacts), robot.dt, feet)
     return {
         "return": total,
         "length": length,
@@ -163,6 +172,7 @@ def run_episode(
         "smoothness_sm_above_10hz": float(sm_terms[frequencies > SM_SPLIT_HZ].sum()),
         "saturated_fraction": metrics.saturated_fraction(force, force_limits(model)),
         # Power at physics rate, for CPG robots and raw twins alike.
+        **walked,
         "cost_of_transport": metrics.cost_of_transport(
             force,
             np.array(velocities),
@@ -178,6 +188,15 @@ def run_episode(
             **(
                 {"command": np.array(commanded_trace), "achieved": np.array(achieved)}
                 if commanded
+                else {}
+            ),  # fmt: skip
+            **(
+                {
+                    "contacts": gait.clean(np.array(contacts), robot.dt),
+                    "feet": feet.names,
+                    "gait_windows": windows,
+                }
+                if feet is not None
                 else {}
             ),  # fmt: skip
         },
@@ -354,8 +373,26 @@ def summarise(
         "fall_rate": mean("fell"),
         **{f"mean_{key}": mean(key) for key in EPISODE_KEYS},
         **{f"mean_{key}": mean(key) for key in TRACKING_KEYS if key in results[0]},
+        **(gait_summary([r["gait"] for r in results]) if "gait" in results[0] else {}),
         "episodes": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
     }
+
+
+def gait_summary(gaits: list[dict[str, Any]]) -> dict[str, Any]:
+    """Over episodes: how many had each gait, and each leg's mean duty factor, stride
+    frequency and stride length (over the episodes in which it stepped; None if in none)."""
+    counts: dict[str, int] = {}
+    for g in gaits:
+        counts[g["gait"]] = counts.get(g["gait"], 0) + 1
+    out: dict[str, Any] = {"gaits": counts}
+    for key in ("duty_factor", "stride_frequency", "stride_length"):
+        values = np.array([g[key] for g in gaits], dtype=float)
+        stepped = ~np.isnan(values)
+        n = stepped.sum(axis=0)
+        sums = np.where(stepped, values, 0.0).sum(axis=0)
+        out[f"mean_{key}"] = [float(v) if k else None for v, k in
+                              zip(sums / np.maximum(n, 1), n, strict=True)]  # fmt: skip
+    return out
 
 
 def periodic_evaluation(agent: Policy, config: dict[str, Any]) -> tuple[list[float], list[int]]:

@@ -74,6 +74,8 @@ def print_table(result: dict[str, Any], source: str) -> None:
     means["flipped"], means["fell"] = result["flipped_fraction"], result["fall_rate"]
     print(f"{'mean':>{width}}" + "".join(f"{means[key]:>{fmt}}" for key, _, fmt in columns))
     print(f"{'std':>{width}}{result['std_return']:>12.1f}")
+    if "gait" in rows[0]:
+        print_gaits(result, width)
     print(
         "F: actuator force per physics step (MuJoCo's actuator_force: a motor's action units, "
         "a servo's N m at gear 1); Sm: CAPS smoothness (Sm>10Hz: "
@@ -82,6 +84,26 @@ def print_table(result: dict[str, Any], source: str) -> None:
         "path walked); fell: ended by the robot's termination; flipped: the torso turned "
         "upside down (mean: fraction of episodes)"
     )
+
+
+def print_gaits(result: dict[str, Any], width: int) -> None:
+    """A legged robot's gait per episode (agents.gait): its name and, per leg, the duty factor,
+    stride frequency (Hz) and phase lag (cycles) to the first leg; then the counts."""
+    rows = result["episodes"]
+    legs = rows[0]["gait"].get("legs") or [f"leg {i + 1}" for i in range(4)]
+
+    def cells(values: list[float], fmt: str) -> str:
+        return " ".join("-" if v is None or v != v else format(v, fmt) for v in values)
+
+    names = ", ".join(legs)
+    print(f"{'gait':>{width}}{'':2}{'name':<11}duty factor, stride Hz, phase lag ({names})")
+    for k, row in enumerate(rows):
+        g = row["gait"]
+        print(f"{str(row.get('label', k)):>{width}}{'':2}{g['gait']:<11}"
+              f"{cells(g['duty_factor'], '.2f')} | {cells(g['stride_frequency'], '.2f')} | "
+              f"{cells(g['phase_lag'], '.2f')}")  # fmt: skip
+    counts = ", ".join(f"{name} {n}" for name, n in result["gaits"].items())
+    print(f"{'gaits':>{width}}{'':2}{counts}")
 
 
 def plural(count: int, noun: str) -> str:

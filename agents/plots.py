@@ -63,6 +63,47 @@ def channel_groups(names: list[str]) -> list[tuple[str, list[int]]]:
         : len(names) - k]) for k in chunks]  # fmt: skip
 
 
+GAIT_COLOURS = {"trot": 0, "pace": 1, "bound": 2, "walk": 3, "pronk": 4, "gallop": 5}
+
+
+def draw_footfalls(axes: Any, trace: dict[str, Any], dt: float, zoom_start: float,
+                   colours: list[str]) -> None:  # fmt: skip
+    """A footfall (Hildebrand) diagram on a row of two axes: each leg's floor contacts as bars
+    against time, coloured by the gait of the window they fall in (grey: standing or
+    irregular)."""
+    from matplotlib.patches import Patch
+
+    contacts, legs = trace["contacts"], list(trace["feet"])
+    windows = trace.get("gait_windows", [])
+
+    def colour_at(t: float) -> str:
+        for start, stop, name in windows:
+            if start <= t < stop and name in GAIT_COLOURS:
+                return colours[GAIT_COLOURS[name] % len(colours)]
+        return "grey"
+
+    for col, since in enumerate((0.0, zoom_start)):
+        ax = axes[col]
+        for leg in range(contacts.shape[1]):
+            x = contacts[:, leg].astype(np.int8)
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], x, [0]])))
+            for start, stop in zip(edges[::2], edges[1::2], strict=True):
+                t0, t1 = start * dt, stop * dt
+                if t1 >= since:
+                    ax.broken_barh([(max(t0, since), t1 - max(t0, since))], (leg - 0.4, 0.8),
+                                   color=colour_at(t0))  # fmt: skip
+        ax.set_yticks(range(len(legs)), legs)
+        ax.set_ylim(len(legs) - 0.5, -0.5)
+        ax.grid(alpha=0.3, axis="x")
+    axes[0].set_ylabel("footfalls\n(foot on the floor)", fontsize=10)
+    seen = sorted({name for *_, name in windows}, key=lambda n: (n not in GAIT_COLOURS, n))
+    handles = [Patch(color=colours[GAIT_COLOURS[n] % len(colours)] if n in GAIT_COLOURS
+                     else "grey", label=n) for n in seen]  # fmt: skip
+    if handles:
+        axes[1].legend(handles=handles, fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5),
+                       title="gait (2 s windows)", title_fontsize=8)  # fmt: skip
+
+
 def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path, names: list[str]) -> None:
     """CPG outputs (or raw motor commands) and joint angles of one episode over time: the
     whole episode on the left, its last :data:`ZOOM_S` seconds on the right; a quadruped's
@@ -85,8 +126,10 @@ def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path, names: 
     if tracking:  # a commanded robot: commanded against achieved, on top
         achieved = trace["achieved"]
         rows = [(TRACKED[k], [k], achieved, t_angle, TRACKED_UNITS[k]) for k in range(3)] + rows
+    footfall = "contacts" in trace and len(trace["contacts"]) > 0
     fig, axes = plt.subplots(
-        len(rows), 2, figsize=(12, 1.0 + 2.2 * len(rows)), dpi=100, sharex="col",
+        len(rows) + footfall, 2, figsize=(12, 1.0 + 2.2 * (len(rows) + footfall)), dpi=100,
+        sharex="col",
         sharey="row", gridspec_kw={"width_ratios": (3, 1)}, layout="constrained", squeeze=False,
     )  # fmt: skip
     zoom_start = max(t_angle[-1] - ZOOM_S, 0.0)
@@ -112,6 +155,8 @@ def plot_episode(trace: dict[str, np.ndarray], env: gym.Env, path: Path, names: 
         elif row >= first and (group or row in (first, first + len(groups))):
             axes[row, 1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5),
                                 title="joint", title_fontsize=8)  # fmt: skip
+    if footfall:
+        draw_footfalls(axes[-1], trace, robot.dt, zoom_start, colours)
     for col in range(2):
         axes[-1, col].set_xlabel("time (s)", fontsize=10)
     spec = env.spec.id if env.spec else "episode"

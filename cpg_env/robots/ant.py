@@ -83,6 +83,10 @@ class AntEnv(PerStepCommandsMixin, V5SettingsMixin, QuietModelMixin, ant_v5.AntE
     """Ant-v5 exactly, compiled through :func:`cpg_env.robots._mujoco.load_model`; only its
     light's direction differs (:data:`LIGHT_DIR`), which the physics never reads."""
 
+    #: the feet (the legs' last capsules) in leg order: front left, back left, back right,
+    #: front right (agents.gait reads their floor contacts)
+    foot_geoms = ("left_ankle_geom", "right_ankle_geom", "third_ankle_geom", "fourth_ankle_geom")
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.model.light_dir[0] = LIGHT_DIR

@@ -579,6 +579,8 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
         "render_fps": 50,
     }
+    #: the feet's geoms in leg order (agents.gait reads their floor contacts)
+    foot_geoms = FEET
 
     def __init__(
         self,
