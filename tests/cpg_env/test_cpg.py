@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import cpg_env.cpg as cpg_module
+import cpg_env.cpg.kernels as kernels_module
+import cpg_env.cpg.network as network_module
 from cpg_env.cpg import CPG, BatchCPG, phase_shifts_for
 
 README = Path(__file__).resolve().parents[2] / "README.md"
@@ -268,7 +269,7 @@ def test_long_rollouts_chain_blocks_and_equal_repeated_updates(batch):
         stepped.update()
         ys.append(stepped.output())
     np.testing.assert_allclose(xs.reshape(300, -1), np.reshape(ys, (300, -1)), atol=1e-10)
-    assert max(long._rollouts) == cpg_module._ROLLOUT_BLOCK
+    assert max(long._rollouts) == network_module.ROLLOUT_BLOCK
     assert long.rollout_states(130).shape[0] == 130
 
 
@@ -303,7 +304,7 @@ def backend(request, monkeypatch):
     if request.param == "torch":
         pytest.importorskip("torch")
     else:
-        monkeypatch.setattr(cpg_module, "_import_torch", lambda: None)
+        monkeypatch.setattr(kernels_module, "import_torch", lambda: None)
     return request.param
 
 
@@ -429,7 +430,7 @@ def test_batch_backend_choice_is_checked(monkeypatch):
         BatchCPG(**kwargs, backend="cuda")
     with pytest.raises(ValueError, match="backend='torch' cannot be exact"):
         BatchCPG(**kwargs, backend="torch", exact=True)
-    monkeypatch.setattr(cpg_module, "_import_torch", lambda: None)  # as without torch
+    monkeypatch.setattr(kernels_module, "import_torch", lambda: None)  # as without torch
     with pytest.raises(ValueError, match="backend='torch' needs torch installed"):
         BatchCPG(**kwargs, backend="torch")
     assert BatchCPG(**kwargs).backend == "numpy"
