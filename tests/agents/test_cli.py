@@ -87,7 +87,8 @@ def test_there_is_a_config_per_robot_and_twin():
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
 def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
     run_dir = tmp_path / "run"
-    done = train(config, run_dir)
+    # 4 envs: 16 envs of 64 steps are 1024 steps, 8 evaluations of 1000-step Go1 episodes
+    done = train(config, run_dir, "--set", "n_envs=4")
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
     steps = max(256, 64 * saved["n_envs"])  # whole rollouts of 64 steps x n_envs
     assert f"done: {steps} steps" in done.stdout.splitlines()[-1]
