@@ -379,6 +379,8 @@ def ablation_section(out: Path) -> list[str]:
     for robot, variants in read_variants().items():
         rows = []
         for variant in variants:
+            if variants[variant].get("suite"):
+                continue  # scored on the command suite's 10 s episodes: docs/go1.md has them
             scores = load_scores(out, robot, variant) if variant not in ARMS else {}
             for step, by_seed in sorted(scores.items()):
                 rows.append(f"| {variant} | {step:,} | {_cell(by_seed)} |")
