@@ -30,6 +30,9 @@ def write(out: Path, variant: str, seed: int, errors: dict[int, float]) -> None:
                 "fall_rate": 0.0,
                 "mean_tracking_error_lin_vel": err,
                 "mean_tracking_error_ang_vel": err,
+                "mean_smoothness_sm": 0.002,
+                "mean_command_jerk": 0.04,
+                "mean_cost_of_transport": 3.0,
             }
         )  # fmt: skip
         for step, err in errors.items()
