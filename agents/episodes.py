@@ -220,7 +220,9 @@ def command_offset(robot: Any) -> int:
         if key == "command":
             return offset
         offset += int(size)
-    raise ConfigError(f"{type(robot).__name__} follows no velocity command: --commands needs one")
+    raise ConfigError(
+        f"{type(robot).__name__} follows no velocity command: --commands and --suite need one"
+    )
 
 
 def check_sequence(env: gym.Env, commands: CommandSequence) -> None:
@@ -314,6 +316,8 @@ def evaluate(
         recorder = Recorder(limit, stride_for(fps, video_fps))
     if commands is not None:
         check_sequence(env, commands)
+    if suite is not None:
+        command_offset(env.unwrapped)  # a robot that follows a command, or one line
     entries: Sequence[SuiteEntry | None] = [None] * episodes if suite is None else suite
     progress = EpisodeLines(len(entries))
     try:

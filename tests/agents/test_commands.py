@@ -87,6 +87,15 @@ def test_sequences_outside_the_task_are_refused():
         evaluate(agent, 1, commands=parse_commands("0.5,0,0; 0,0,0@25"))
 
 
+def test_a_robot_without_a_command_refuses_the_suite_and_sequences():
+    from agents.open_loop import open_loop_agent
+
+    agent = open_loop_agent("cpg_env/Swimmer-v0")
+    for kwargs in ({"suite": command_suite()}, {"commands": parse_commands("0.5,0,0")}):
+        with pytest.raises(ConfigError, match="follows no velocity command"):
+            evaluate(agent, 1, **kwargs)
+
+
 def test_the_suite_holds_its_commands_and_reports_a_row_each():
     agent = _Recorder()
     suite = command_suite(random=1)
