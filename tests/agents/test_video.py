@@ -83,6 +83,6 @@ def test_the_mp4_says_its_true_frame_rate(tmp_path, fps, frames, rate):
     path = tmp_path / "swimmer.mp4"
     evaluate(open_loop_agent("cpg_env/Swimmer-v0"), 1, video=path, video_frames=8,
              video_quality="fast", video_fps=fps)  # fmt: skip
-    reader = imageio.get_reader(path)
-    assert reader.count_frames() == frames  # the Swimmer steps at 25 Hz
-    assert reader.get_meta_data()["fps"] == pytest.approx(rate)
+    with imageio.get_reader(path) as reader:
+        assert reader.count_frames() == frames  # the Swimmer steps at 25 Hz
+        assert reader.get_meta_data()["fps"] == pytest.approx(rate)
