@@ -15,6 +15,7 @@ report = pytest.importorskip("benchmarks.report")
 stats = pytest.importorskip("benchmarks.stats")
 
 
+@pytest.mark.slow  # rliable's bootstraps
 def test_iqm_is_the_mean_of_the_middle_half():
     scores = np.array([0.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 100.0])
     iqm, lo, hi = stats.iqm_ci(scores, reps=500)
@@ -22,6 +23,7 @@ def test_iqm_is_the_mean_of_the_middle_half():
     assert lo <= iqm <= hi and hi - lo < 100
 
 
+@pytest.mark.slow  # rliable's bootstraps
 def test_intervals_are_the_same_on_every_call():
     scores = np.array([246.6, 250.0, 230.0, 263.2, 258.7])
     first = stats.iqm_ci(scores, reps=500)
@@ -32,6 +34,7 @@ def test_intervals_are_the_same_on_every_call():
     assert stats.improvement_ci(x, y, reps=500) == stats.improvement_ci(x, y, reps=500)
 
 
+@pytest.mark.slow  # rliable's bootstraps
 def test_probability_of_improvement_and_verdict():
     better, worse = np.array([5.0, 6.0, 7.0, 8.0]), np.array([1.0, 2.0, 3.0, 4.0])
     p, lo, hi = stats.improvement_ci(better, worse, reps=500)

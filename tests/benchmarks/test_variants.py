@@ -37,6 +37,7 @@ def test_variant_resolves_and_builds_its_env(robot, variant):
         env.close()
 
 
+@pytest.mark.slow  # hashes every variant's config and reads every results file
 def test_every_committed_result_is_of_its_variants_current_config():
     # The report reads only results stamped with their variant's current config hash. A config
     # changed without keeping its results under a variant that pins it would drop them silently.
@@ -66,6 +67,7 @@ def test_every_committed_result_is_of_its_variants_current_config():
 OLDER_HASH = {("ant", "cpg_logstd_m1_lr1e4")}
 
 
+@pytest.mark.slow  # hashes every variant's config and reads every results file
 def test_every_logged_tuning_trial_resolves_to_its_variant():
     # A trial's variant must say what ran, so the log can be checked: each variant still defined
     # resolves to the hash logged with its trial (the oldest trials, scored otherwise, are history

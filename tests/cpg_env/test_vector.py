@@ -62,6 +62,7 @@ def run_side_by_side(env_id, n, steps, seed, **kwargs):
     return resets
 
 
+@pytest.mark.slow  # a whole short episode of every id, single and vector
 @pytest.mark.parametrize("env_id", ALL_IDS)
 def test_short_episodes_match_single_envs(env_id):
     """200 steps in 50-step episodes: every autoreset path, quickly."""
