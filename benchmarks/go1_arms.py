@@ -2,7 +2,7 @@
 (``cpg_env/Go1-v0``, arm ``cpg``), the foot-space CPG (``cpg_env/Go1Foot-v0``, variant
 ``cpg_foot``), the foot-space CPG with learned step directions (variant ``cpg_foot_steer``) and
 the joint-target twin (``cpg_env/Go1Raw-v0``, arm ``raw``); written into docs/go1.md between its
-``go1-arms`` markers, with each target of the Go1 issues met or missed.
+``go1-arms`` markers, with each of the Go1 study's targets met or missed.
 
     python -m benchmarks.go1_arms [--out benchmarks/results]
 
@@ -119,7 +119,7 @@ def tables(found: dict[str, dict[int, list[dict[str, Any]]]]) -> str:
 
 
 def targets(found: dict[str, dict[int, list[dict[str, Any]]]]) -> str:
-    """The foot-space arm against the targets of the Go1 issues, each met or missed."""
+    """The foot-space arm against the Go1 study's targets, each met or missed."""
     foot, cpg, raw = found["cpg_foot"], found["cpg"], found["raw"]
     common = sorted(set(foot) & set(cpg) & set(raw))
     out = []

@@ -174,7 +174,7 @@ def reach_table(found: dict[str, dict[int, dict[int, dict[str, Any]]]]) -> str:
 
 
 def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
-    """The issue's targets, each met or missed with its number."""
+    """The study's targets, each met or missed with its number."""
 
     def verdict(ok: bool) -> str:
         return "**met**" if ok else "**missed**"

@@ -35,7 +35,7 @@ from agents.perturb import PERTURBATIONS, Perturbation
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Sizes of each perturbation (issue 23); the first is the nominal env, or None where the
+# Sizes of each perturbation; the first is the nominal env, or None where the
 # nominal is not one of the sizes (friction: the model's own, 0.8 at the Go1's feet).
 SWEEP: dict[str, tuple[Any, ...]] = {
     "payload": (0.0, 0.25, 0.5, 1.0),  # fraction of the trunk's mass

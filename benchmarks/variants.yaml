@@ -149,7 +149,7 @@ go1:
   # The raw arm stood still at home from 50k on (no falls, planar error 0.76 m/s, the size of
   # the commands). Its partner trial: Playground's PPO entropy cost, 0.01, to keep exploring.
   raw_ent001: {arm: raw, set: [ppo.ent_coef=0.01]}
-  # The foot-space arm (issue: CPGs in foot space): the CPG arm's PPO and budget on
+  # The foot-space arm: the CPG arm's PPO and budget on
   # cpg_env/Go1Foot-v0 (CPG-RL's oscillators and inverse kinematics, trot) with the joint-space
   # arm's PPO settings (16 envs of 256 steps), in its native vector env; runs before 2026-12-18
   # stepped them in a DummyVecEnv (the same physics; vec_env does not enter the config's hash).
