@@ -5,7 +5,8 @@ Importing the package registers every robot of :data:`cpg_env.robots.ROBOTS` wit
 and for legged robots ``cpg_env/<Robot>Foot-v0`` under the foot-space CPG
 (:mod:`cpg_env.foot_space`). ``gymnasium.make_vec`` of any of them returns its native vector
 env (:mod:`cpg_env.vector`, :class:`cpg_env.vector.FootSpaceVectorEnv`).
-It imports neither Stable-Baselines3 nor torch, nor MuJoCo: registration reads the light
+It imports neither Stable-Baselines3 nor torch, nor MuJoCo (nor Gymnasium where that is not
+installed: :mod:`cpg_env.deploy` runs on NumPy and onnxruntime alone): registration reads the light
 table of :mod:`cpg_env.robots` (ids and entry points as strings), and the robots, the
 wrappers and MuJoCo load when an env is made or when :class:`CPGAction` is first used.
 """
@@ -15,10 +16,13 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from gymnasium.envs.registration import register, registry
-
 from cpg_env.cpg import CPG, BatchCPG
 from cpg_env.robots import FOOT_SPACE_IDS, ROBOTS
+
+try:
+    from gymnasium.envs.registration import register, registry
+except ImportError:  # a robot's computer running cpg_env.deploy alone: NumPy and onnxruntime
+    register = registry = None  # type: ignore[assignment]
 
 __all__ = [
     "CPG",
@@ -35,7 +39,7 @@ RAW_TWIN = {robot.env_id: robot.raw_env_id for robot in ROBOTS.values()}
 ENV_IDS = tuple(RAW_TWIN)
 RAW_ENV_IDS = tuple(RAW_TWIN.values())
 
-for _robot in ROBOTS.values():
+for _robot in ROBOTS.values() if register is not None else ():
     _ids = [
         (_robot.env_id, "cpg_env.robots:make_cpg", "cpg_env.vector:make_cpg_vec"),
         (_robot.raw_env_id, "cpg_env.robots:make_raw", "cpg_env.vector:make_raw_vec"),

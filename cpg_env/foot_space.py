@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -26,204 +25,35 @@ from numpy.typing import ArrayLike, NDArray
 
 from cpg_env.action_map import SERVO, ActionBlock, action_for, actuator_kinds
 from cpg_env.cpg import CPG, phase_shifts_for
+from cpg_env.foot_trajectory import (
+    COMMAND_PRIOR,
+    DUTY_FACTOR,
+    GAITS,
+    LEG_COUPLING,
+    QUADRUPED_LEGS,
+    CommandPrior,
+    FootTrajectory,
+    foot_features,
+    prior_inputs,
+)
 from cpg_env.legs import Legs
 from cpg_env.stepping import drive
 
+# The formulas live in cpg_env.foot_trajectory (no MuJoCo, no Gymnasium: the robot's runtime
+# runs them too); their names are this module's as well.
 __all__ = [
     "COMMAND_PRIOR",
+    "DUTY_FACTOR",
     "FOOT_SPACE_KWARGS",
     "GAITS",
     "LEG_COUPLING",
+    "QUADRUPED_LEGS",
     "CommandPrior",
     "FootSpaceCPG",
     "FootTrajectory",
 ]
 
 FloatArray = NDArray[np.float64]
-TWO_PI = 2.0 * np.pi
-
-QUADRUPED_LEGS = ("FR", "FL", "RR", "RL")
-# Leg phases (rad) of FR, FL, RR, RL, the phase of a leg being where its swing starts. The same
-# patterns as the Go1's joint-space presets (cpg_env.robots.go1, its thighs' phases).
-GAITS: Mapping[str, tuple[float, float, float, float]] = {
-    "trot": (0.0, np.pi, np.pi, 0.0),  # diagonal pairs together
-    "pace": (0.0, np.pi, 0.0, np.pi),  # same-side pairs together
-    "bound": (0.0, 0.0, np.pi, np.pi),  # front pair, then rear pair
-    "walk": (np.pi, 0.0, 0.5 * np.pi, 1.5 * np.pi),  # one foot at a time: FL, RR, FR, RL
-    "pronk": (0.0, 0.0, 0.0, 0.0),  # all four together
-}
-# A tree (FR-FL, FR-RR, FL-RL): every set of phase shifts on it is consistent, learned ones too.
-LEG_COUPLING = ((0, 1), (0, 2), (1, 3))
-
-
-@dataclass(frozen=True)
-class FootTrajectory:
-    """CPG-RL's map from an oscillator's amplitude ``r`` and phase ``theta`` to a foot target.
-
-    Relative to the nominal foot position ``(x0, y0, -body_height)`` (in the trunk frame, from the
-    leg's abduction joint)::
-
-        x = x0 - step_length (r - 1) cos(theta) cos(psi)
-        y = y0 - step_length (r - 1) cos(theta) sin(psi)
-        z = -body_height + ground_clearance sin(theta)      where sin(theta) > 0 (swing)
-            -body_height + ground_penetration sin(theta)    elsewhere (stance)
-
-    so ``r`` in ``[1, 2]`` sets the step from zero to ``2 step_length`` long; the foot moves
-    forward in swing and back in stance, along the trunk's x axis (``psi = 0``, CPG-RL's
-    forward step) or, with a step direction ``psi`` per leg, along ``(cos psi, sin psi)``:
-    ``psi = pi/2`` steps to the left, opposite directions of the left and right legs turn.
-    Lengths in m, angles in rad.
-
-    Attributes:
-        step_length: CPG-RL's ``d_step``, the largest half step.
-        body_height: CPG-RL's ``h``, the foot's nominal depth below the hip.
-        ground_clearance: ``g_c``, the swing foot's highest rise above nominal.
-        ground_penetration: ``g_p``, the stance foot's deepest push below nominal.
-        nominal_xy: ``(legs, 2)`` foot positions ``(x0, y0)`` relative to the abduction joints.
-        linear_stance: the command prior's stance (:class:`CommandPrior`): in stance
-            (``theta mod 2 pi`` in ``[pi, 2 pi)``) the foot moves along the step at constant
-            speed, ``x = x0 + step_length (r - 1) (3 - 2 theta / pi) cos(psi)`` (and ``y``),
-            instead of ``- step_length (r - 1) cos(theta) cos(psi)``; the swing is unchanged.
-        lift_step: with ``> 0``, the rise and the push of every foot are scaled by
-            ``clip(max over legs of step_length (r - 1) / lift_step, 0, 1)``: with zero steps the
-            feet stay on the ground, so a robot whose steps are zero stands (m).
-    """
-
-    step_length: float
-    body_height: float
-    ground_clearance: float
-    ground_penetration: float
-    nominal_xy: FloatArray
-    linear_stance: bool = False
-    lift_step: float = 0.0
-
-    def targets(
-        self,
-        r: FloatArray,
-        theta: FloatArray,
-        hip: FloatArray,
-        direction: FloatArray | None = None,
-    ) -> FloatArray:
-        """Foot targets ``(..., legs, 3)`` in the trunk frame of ``r``, ``theta`` ``(..., legs)``
-        and the legs' abduction joints ``hip`` ``(legs, 3)``; ``direction``: each leg's step
-        direction ``psi`` ``(..., legs)``, or None for steps along x."""
-        sin = np.sin(theta)
-        rise = np.where(sin > 0.0, self.ground_clearance, self.ground_penetration) * sin
-        if self.linear_stance:
-            phase = np.mod(theta, TWO_PI)
-            # the step's position in [-1, 1]: -cos(theta) in swing, linear in phase in stance
-            along = np.where(phase < np.pi, -np.cos(theta), 3.0 - phase * (2.0 / np.pi))
-            step = -self.step_length * (r - 1.0) * along
-        else:
-            step = self.step_length * (r - 1.0) * np.cos(theta)
-        if self.lift_step > 0.0:
-            half = self.step_length * (r - 1.0).max(axis=-1, keepdims=True)
-            rise = rise * np.clip(half * (1.0 / self.lift_step), 0.0, 1.0)
-        out = np.empty((*r.shape, 3))
-        if direction is None:
-            out[..., 0] = hip[:, 0] + self.nominal_xy[:, 0] - step
-            out[..., 1] = hip[:, 1] + self.nominal_xy[:, 1]
-        else:
-            out[..., 0] = hip[:, 0] + self.nominal_xy[:, 0] - step * np.cos(direction)
-            out[..., 1] = hip[:, 1] + self.nominal_xy[:, 1] - step * np.sin(direction)
-        out[..., 2] = hip[:, 2] - self.body_height + rise
-        return out
-
-
-# The command prior's defaults (docs/foot_space.md): a trot at a fixed 3 Hz whose half steps
-# stay inside an ellipse of 0.09 m forward, 0.06 m backward and 0.04 m sideways; the feet lift
-# fully from half steps of 1 cm; the policy's corrections reach 4 cm per half-step component
-# and 1 Hz of frequency.
-COMMAND_PRIOR: Mapping[str, float] = {
-    "frequency": 3.0,
-    "step_forward": 0.09,
-    "step_backward": 0.06,
-    "step_lateral": 0.04,
-    "lift_step": 0.01,
-    "correction_step": 0.04,
-    "correction_frequency": 1.0,
-}
-# The stance's share of a cycle in CPG-RL's trajectory (stance where sin(theta) <= 0).
-DUTY_FACTOR = 0.5
-
-
-@dataclass(frozen=True)
-class CommandPrior:
-    """A gait that follows a velocity command open loop: each leg's half step from the
-    planar velocity that the commanded trunk motion gives at its nominal foot.
-
-    For a command ``(vx, vy, wz)`` (trunk frame; m/s, m/s, rad/s) and a leg whose nominal
-    foot lies at ``(x_i, y_i)`` from the trunk's origin, ``v_i = (vx - wz y_i, vy + wz x_i)``.
-    A stance foot that stays on the ground moves at ``-v_i`` in the trunk frame; with the
-    linear stance of :class:`FootTrajectory` it covers ``2 |h|`` in ``duty / f`` s, so the half
-    step is ``h_i = duty v_i / (2 f)``. All legs' half steps are scaled by one factor
-    ``k <= 1``, the largest that keeps every one inside the ellipse of semi-axes
-    ``step_forward`` (``h_x >= 0``) or ``step_backward`` and ``step_lateral``, so that a too
-    fast command gives the same motion slower. The CPG's inputs of a half step ``h`` (plus the
-    policy's correction) are ``mu = 1 + |h| / step_length`` and ``psi = atan2(h_y, h_x)``;
-    the frequency is fixed, ``frequency`` Hz (plus the correction). Zero command: zero steps.
-
-    Attributes:
-        frequency: the gait's frequency, Hz, the same at every speed.
-        step_forward, step_backward, step_lateral: the ellipse's semi-axes, m.
-        lift_step: :attr:`FootTrajectory.lift_step`, m.
-        correction_step: the largest correction of each half-step component, m.
-        correction_frequency: the largest correction of each leg's frequency, Hz.
-        reference_xy: ``(legs, 2)`` nominal feet relative to the trunk's origin, m.
-        duty: the stance's share of a cycle (CPG-RL's trajectory: 0.5).
-    """
-
-    frequency: float
-    step_forward: float
-    step_backward: float
-    step_lateral: float
-    lift_step: float
-    correction_step: float
-    correction_frequency: float
-    reference_xy: FloatArray
-    duty: float = DUTY_FACTOR
-
-    @classmethod
-    def create(cls, spec: Mapping[str, Any] | bool, reference_xy: FloatArray) -> CommandPrior:
-        """From ``True`` (the defaults, :data:`COMMAND_PRIOR`) or a mapping that overrides
-        some of them; every value checked."""
-        given: Mapping[str, Any] = {} if spec is True else spec  # type: ignore[assignment]
-        if not isinstance(given, Mapping):
-            raise ValueError(
-                f"command_prior must be True or a mapping of {', '.join(COMMAND_PRIOR)}, "
-                f"got {spec!r}"
-            )
-        unknown = sorted(set(map(str, given)) - set(COMMAND_PRIOR))
-        if unknown:
-            raise ValueError(
-                f"command_prior got unknown key(s) {', '.join(unknown)}; keys: "
-                f"{', '.join(COMMAND_PRIOR)}"
-            )
-        values = {**COMMAND_PRIOR, **given}
-        for name, value in values.items():
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-            positive = name.startswith(("freq", "step"))  # the others may be zero
-            if not ok or not np.isfinite(value) or value < 0 or (value == 0 and positive):
-                raise ValueError(
-                    f"command_prior[{name!r}] must be a finite number "
-                    f"{'> 0' if positive else '>= 0'}, got {value!r}"
-                )
-        return cls(**{k: float(v) for k, v in values.items()}, reference_xy=reference_xy)
-
-    def leg_velocities(self, command: FloatArray) -> FloatArray:
-        """``v_i`` ``(..., legs, 2)`` of commands ``(..., 3)``."""
-        x, y = self.reference_xy[:, 0], self.reference_xy[:, 1]
-        vx, vy, wz = command[..., 0:1], command[..., 1:2], command[..., 2:3]
-        return np.stack([vx - wz * y, vy + wz * x], axis=-1)
-
-    def half_steps(self, command: FloatArray) -> FloatArray:
-        """The prior's half steps ``h_i`` ``(..., legs, 2)`` (trunk frame, m) of commands
-        ``(..., 3)``, scaled together into the step ellipse."""
-        h = self.leg_velocities(command) * (self.duty / (2.0 * self.frequency))
-        reach = np.where(h[..., 0] >= 0.0, self.step_forward, self.step_backward)
-        size = np.sqrt(np.square(h[..., 0] / reach) + np.square(h[..., 1] / self.step_lateral))
-        scale = 1.0 / np.maximum(size.max(axis=-1, keepdims=True), 1.0)
-        return h * scale[..., None]
 
 
 def _range(name: str, spec: Any, size: int) -> tuple[FloatArray, FloatArray]:
@@ -476,23 +306,13 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
 
     def prior_inputs(self, command: FloatArray, actions: FloatArray) -> FloatArray:
         """The CPG's inputs ``(N, 3n + m)`` of the prior at commands ``(N, 3)`` with clipped
-        actions ``(N, k)`` (their corrections; none for the joint-target twin): ``omega`` of
-        ``frequency + df``, the gait's phase shifts, ``mu = 1 + |h| / step_length`` and
-        ``psi = atan2(h_y, h_x)`` of ``h = half_steps(command) + dh``."""
-        prior, n = self.prior, self.cpg.n
-        assert prior is not None
-        h = prior.half_steps(command)
-        f = np.full((len(command), n), prior.frequency)
-        if self.residual_scale is None:
-            h = h + prior.correction_step * np.stack([actions[:, :n], actions[:, n : 2 * n]], -1)
-            f = np.maximum(f + prior.correction_frequency * actions[:, 2 * n :], 0.0)
-        u = np.empty((len(command), self.u0.size))
-        slices = self.cpg.input_slices
-        u[:, slices["omega"]] = TWO_PI * f
-        u[:, slices["dp"]] = self._prior_dp
-        u[:, slices["R"]] = 1.0 + np.sqrt(np.square(h).sum(axis=-1)) / self.trajectory.step_length
-        u[:, slices["offset"]] = np.arctan2(h[..., 1], h[..., 0])
-        return u
+        actions ``(N, k)`` (their corrections; none for the joint-target twin):
+        :func:`cpg_env.foot_trajectory.prior_inputs`."""
+        assert self.prior is not None
+        corrections = None if self.residual_scale is not None else actions
+        return prior_inputs(
+            self.prior, self.trajectory.step_length, self._prior_dp, command, corrections
+        )
 
     def reset_inputs(self, command: FloatArray) -> FloatArray:
         """The CPG's inputs at a reset ``(N, 3n + m)``: zero steps (``mu = 1``) in the prior's
@@ -593,13 +413,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     def features(self, state: FloatArray) -> FloatArray:
         """The observation's CPG part of states ``(..., 5n)``: ``r`` and ``r'`` scaled,
         ``sin(theta)``, ``cos(theta)`` (and ``psi`` when learned)."""
-        n = self.cpg.n
-        theta = state[..., :n]
-        amplitudes = np.concatenate([state[..., n : 2 * n], state[..., 3 * n : 4 * n]], axis=-1)
-        parts = [amplitudes * self.feature_scale, np.sin(theta), np.cos(theta)]
-        if self.steers:
-            parts.append(state[..., 2 * n : 3 * n])
-        return np.concatenate(parts, axis=-1)
+        return foot_features(state, self.feature_scale, self.steers)
 
     def cpg_info(self, state: FloatArray) -> FloatArray:
         """``info["cpg_state"]`` of states ``(..., 5n)``: ``[theta | r | r']`` (``| psi``)."""

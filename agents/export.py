@@ -1,0 +1,245 @@
+"""Export a trained run for a robot: ``policy.onnx`` and ``deploy.json``.
+
+    python -m agents.export RUN_DIR --out DIR [--best]
+
+``policy.onnx`` is the deterministic actor with the run's observation normalisation folded in:
+input ``observation`` (float64, ``[batch, observation size]``), output ``action`` (float32,
+``[batch, action size]``, clipped to the action space, as SB3's ``predict`` clips it). The
+graph is written from the weights (``Gemm`` and activation nodes), so what it computes is
+plain to read. ``deploy.json`` is the env's deploy contract (:func:`cpg_env.contract.
+deploy_contract`) plus the policy's file, hash and normalisation and the run's config and its
+hash. :class:`cpg_env.deploy.Controller` runs the two on NumPy and onnxruntime alone.
+
+Needs the ``deploy`` extra (``onnx``, ``onnxruntime``). A policy that is not a plain MLP
+(a recurrent one, another feature extractor) is refused with one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.errors import ConfigError
+from agents.rundir import atomic_write, load_run_config
+
+__all__ = ["Mlp", "export_run", "main", "mlp_of_agent", "onnx_model", "write_export"]
+
+ACTIVATIONS = {"Tanh": "Tanh", "ReLU": "Relu", "ELU": "Elu", "Sigmoid": "Sigmoid"}
+
+
+@dataclass(frozen=True)
+class Mlp:
+    """A deterministic actor as plain arrays: ``action = clip(f(norm(obs)), low, high)``.
+
+    ``layers``: ``(W (out, in), b (out,), activation or None)`` in order; ``norm``: the
+    observation normalisation ``clip((obs - mean) / sqrt(var + epsilon), -clip, clip)``, or
+    None."""
+
+    layers: tuple[tuple[np.ndarray, np.ndarray, str | None], ...]
+    norm: dict[str, Any] | None
+    low: np.ndarray
+    high: np.ndarray
+
+
+def mlp_of_agent(agent: Any) -> Mlp:
+    """The :class:`Mlp` of a loaded SB3 agent (:func:`agents.backends.load_agent`); a
+    ConfigError naming what is not an MLP."""
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    policy = agent.model.policy
+    if not isinstance(policy, ActorCriticPolicy) or getattr(policy, "squash_output", False):
+        raise ConfigError(f"only MLP actor-critic policies export, got {type(policy).__name__}")
+    if not isinstance(policy.pi_features_extractor, FlattenExtractor):
+        raise ConfigError(
+            f"only MLP policies export, got the feature extractor "
+            f"{type(policy.pi_features_extractor).__name__}"
+        )
+    layers: list[tuple[np.ndarray, np.ndarray, str | None]] = []
+    modules = [*policy.mlp_extractor.policy_net, policy.action_net]
+    for module in modules:
+        if isinstance(module, torch.nn.Linear):
+            weight, bias = (p.detach().cpu().numpy().astype(np.float32)
+                            for p in (module.weight, module.bias))  # fmt: skip
+            layers.append((weight, bias, None))
+        elif type(module).__name__ in ACTIVATIONS and layers and layers[-1][2] is None:
+            w, b, _ = layers[-1]
+            layers[-1] = (w, b, ACTIVATIONS[type(module).__name__])
+        else:
+            raise ConfigError(f"only MLP policies export, got the layer {module!r}")
+    norm = None
+    if agent.normalizer is not None and agent.normalizer.norm_obs:
+        rms = agent.normalizer.obs_rms
+        norm = {"mean": np.asarray(rms.mean, dtype=np.float64),
+                "var": np.asarray(rms.var, dtype=np.float64),
+                "epsilon": float(agent.normalizer.epsilon),
+                "clip": float(agent.normalizer.clip_obs)}  # fmt: skip
+    space = agent.model.action_space
+    return Mlp(tuple(layers), norm, np.asarray(space.low), np.asarray(space.high))
+
+
+def onnx_model(mlp: Mlp, observation_size: int) -> Any:
+    """The ONNX model of ``mlp``: normalisation in float64, the network in float32."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    nodes, inits = [], []
+
+    def const(name: str, value: np.ndarray) -> str:
+        inits.append(numpy_helper.from_array(value, name))
+        return name
+
+    x = "observation"
+    if mlp.norm is not None:
+        std = np.sqrt(mlp.norm["var"] + mlp.norm["epsilon"])
+        nodes += [
+            helper.make_node("Sub", [x, const("obs_mean", mlp.norm["mean"])], ["centred"]),
+            helper.make_node("Div", ["centred", const("obs_std", std)], ["scaled"]),
+            helper.make_node(
+                "Clip",
+                [
+                    "scaled",
+                    const("obs_low", np.array(-mlp.norm["clip"])),
+                    const("obs_high", np.array(mlp.norm["clip"])),
+                ],  # fmt: skip
+                ["normalised"],
+            ),
+        ]
+        x = "normalised"
+    nodes.append(helper.make_node("Cast", [x], ["h0"], to=TensorProto.FLOAT))
+    x = "h0"
+    for i, (w, b, activation) in enumerate(mlp.layers):
+        y = f"linear{i}"
+        nodes.append(helper.make_node(
+            "Gemm", [x, const(f"w{i}", w), const(f"b{i}", b)], [y], transB=1
+        ))  # fmt: skip
+        if activation is not None:
+            nodes.append(helper.make_node(activation, [y], [f"h{i + 1}"]))
+            y = f"h{i + 1}"
+        x = y
+    low, high = mlp.low.astype(np.float32), mlp.high.astype(np.float32)
+    nodes.append(helper.make_node("Max", [x, const("act_low", low)], ["above_low"]))
+    nodes.append(helper.make_node("Min", ["above_low", const("act_high", high)], ["action"]))
+    size = mlp.layers[-1][0].shape[0]
+    graph = helper.make_graph(
+        nodes,
+        "cpg_env_policy",
+        [helper.make_tensor_value_info("observation", TensorProto.DOUBLE,
+                                       ["batch", observation_size])],
+        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", size])],
+        inits,
+    )  # fmt: skip
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 8  # read by onnxruntime 1.16 and newer
+    onnx.checker.check_model(model)
+    return model
+
+
+def config_hash(config: dict[str, Any]) -> str:
+    """sha256 of a run's resolved config as canonical JSON."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def export_run(run_dir: str | Path, out: str | Path, best: bool = False) -> dict[str, Any]:
+    """Write ``policy.onnx`` and ``deploy.json`` of a run into ``out``; return the contract."""
+    run_dir, out = Path(run_dir), Path(out)
+    if not run_dir.is_dir():
+        raise ConfigError(f"run directory not found: {run_dir}")
+    config = load_run_config(run_dir)
+    if config.get("backend", "sb3") != "sb3":
+        raise ConfigError(
+            f"{run_dir} is a {config['backend']} run; agents.export reads SB3 runs (an RLlib "
+            "policy exports through its own RLModule, which this package does not read yet)"
+        )
+    import gymnasium as gym
+
+    import cpg_env  # noqa: F401  registers the ids
+    from agents.backends import load_agent
+    from agents.config import registry_id
+
+    agent = load_agent(run_dir, best=best)
+    mlp = mlp_of_agent(agent)
+    env = gym.make(registry_id(config["env_id"]), **config["env_kwargs"])
+    run = {
+        "config_sha256": config_hash(config),
+        "env_id": config["env_id"],
+        "env_kwargs": config["env_kwargs"],
+        "backend": config.get("backend", "sb3"),
+        "seed": config.get("seed"),
+        "source": getattr(agent, "source", ""),
+    }
+    try:
+        return write_export(env, mlp, out, run)
+    finally:
+        env.close()
+
+
+def write_export(
+    env: Any, mlp: Mlp, out: str | Path, run: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Write ``policy.onnx`` of ``mlp`` and ``deploy.json`` of ``env`` (a made env, the one the
+    policy acts in) and ``run`` (what the policy was trained by) into ``out``; return the
+    contract."""
+    from cpg_env.contract import deploy_contract
+    from cpg_env.deploy import CONTRACT_FILE, INPUT_NAME, OUTPUT_NAME, POLICY_FILE
+
+    out = Path(out)
+    contract = deploy_contract(env)
+    size = contract["observation"]["size"]
+    data = onnx_model(mlp, size).SerializeToString()
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / POLICY_FILE, data)
+    contract["policy"] = {
+        "file": POLICY_FILE,
+        "sha256": hashlib.sha256(data).hexdigest(),
+        "input": INPUT_NAME,
+        "output": OUTPUT_NAME,
+        "observation_normalization": None
+        if mlp.norm is None
+        else {"folded_in": True, **{k: np.asarray(v).tolist() for k, v in mlp.norm.items()}},
+        "layers": [[int(w.shape[1]), int(w.shape[0]), act] for w, _, act in mlp.layers],
+    }
+    contract["run"] = run
+    atomic_write(out / CONTRACT_FILE, json.dumps(contract, indent=1, default=str) + "\n")
+    return contract
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m agents.export",
+        description="Write a trained run's policy.onnx and deploy.json (cpg_env.deploy runs them).",
+    )
+    parser.add_argument("run_dir", type=Path, help="the run directory (train.py's --run-dir)")
+    parser.add_argument("--out", type=Path, required=True, help="folder to write into")
+    parser.add_argument("--best", action="store_true", help="export best_model/ instead")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        contract = export_run(args.run_dir, args.out, args.best)
+    except ImportError as err:
+        print(f"agents.export: error: {err.name} is missing: pip install -e \".[deploy]\"",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    except (ConfigError, OSError) as err:
+        print(f"agents.export: error: {err}", file=sys.stderr)
+        return 2
+    obs, act = contract["observation"]["size"], contract["action"]["size"]
+    print(f"agents.export: wrote {args.out / 'policy.onnx'} ({obs} -> {act}) and "
+          f"{args.out / 'deploy.json'} ({contract['layer']['kind']} layer, "
+          f"{contract['env_id']})")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
