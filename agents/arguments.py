@@ -1,11 +1,13 @@
-"""argparse types shared by the command lines (train.py, agents.evaluate)."""
+"""argparse types and arguments shared by the command lines (train.py, agents.evaluate,
+agents.play)."""
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 
-__all__ = ["integer_at_least"]
+__all__ = ["add_policy_arguments", "check_policy_arguments", "integer_at_least"]
 
 
 def integer_at_least(minimum: int) -> Callable[[str], int]:
@@ -28,3 +30,19 @@ def integer_at_least(minimum: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+def add_policy_arguments(parser: argparse.ArgumentParser, verb: str) -> None:
+    """The arguments that name an agent (agents.evaluate.policy_of loads it): a run
+    directory, or the open-loop CPG of an id with its inputs."""
+    parser.add_argument("run_dir", nargs="?", type=Path, help="a run directory of train.py")
+    parser.add_argument("--open-loop", metavar="ENV_ID", help=f"{verb} the open-loop CPG instead")
+    parser.add_argument("--params", help="open-loop CPG inputs: a YAML mapping or a YAML file")
+
+
+def check_policy_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Exactly one of a run directory and ``--open-loop``; ``--params`` only with the latter."""
+    if (args.run_dir is None) == (args.open_loop is None):
+        parser.error("give a RUN_DIR, or --open-loop ENV_ID")
+    if args.params is not None and args.open_loop is None:
+        parser.error("--params goes with --open-loop")

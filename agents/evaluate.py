@@ -24,7 +24,7 @@ from typing import Any
 import yaml
 
 from agents import perturb
-from agents.arguments import integer_at_least
+from agents.arguments import add_policy_arguments, check_policy_arguments, integer_at_least
 from agents.commands import SUITE_STEPS, command_suite, parse_commands
 from agents.episodes import TRACK_CAMERA, TRACKING_KEYS, evaluate
 from agents.errors import ConfigError
@@ -33,7 +33,7 @@ from agents.rundir import load_run_config
 from agents.threads import DEFAULT_TORCH_THREADS, set_torch_threads
 from agents.video import DEFAULT_VIDEO_FPS, VIDEO_QUALITIES
 
-__all__ = ["main"]
+__all__ = ["main", "policy_of"]
 
 COLUMNS = (  # (JSON key, header, format): what the table prints, per episode and as means
     ("return", "return", "12.1f"),
@@ -120,9 +120,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="python -m agents.evaluate", description=(__doc__ or "").split("\n")[0]
     )
-    parser.add_argument("run_dir", nargs="?", type=Path, help="a run directory of train.py")
-    parser.add_argument("--open-loop", metavar="ENV_ID", help="evaluate the open-loop CPG instead")
-    parser.add_argument("--params", help="open-loop CPG inputs: a YAML mapping or a YAML file")
+    add_policy_arguments(parser, "evaluate")
     parser.add_argument(
         "--episodes",
         type=integer_at_least(1),
@@ -180,10 +178,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "defaults: docs/robustness.md)",
     )  # fmt: skip
     args = parser.parse_args(argv)
-    if (args.run_dir is None) == (args.open_loop is None):
-        parser.error("give a RUN_DIR, or --open-loop ENV_ID")
-    if args.params is not None and args.open_loop is None:
-        parser.error("--params goes with --open-loop")
+    check_policy_arguments(parser, args)
     video_options = (args.video_frames, args.camera, args.video_quality != "auto" or None,
                      args.video_fps != DEFAULT_VIDEO_FPS or None)  # fmt: skip
     if args.video is None and any(o is not None for o in video_options):
@@ -208,7 +203,9 @@ def _params(text: str | None) -> dict[str, Any] | None:
     return data
 
 
-def _agent(args: argparse.Namespace) -> tuple[Policy, str]:
+def policy_of(args: argparse.Namespace) -> tuple[Policy, str]:
+    """The agent that ``args`` name (``run_dir``, ``best``, ``trust_pickle``; or ``open_loop``
+    and ``params``) and where it came from (agents.play loads its agent so too)."""
     if args.open_loop is not None:
         from agents.open_loop import open_loop_agent
 
@@ -229,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         commands = None if args.commands is None else parse_commands(args.commands)
-        agent, source = _agent(args)
+        agent, source = policy_of(args)
         set_torch_threads(args.torch_threads)
         result = evaluate(
             agent,
