@@ -4,14 +4,16 @@
 
 ``policy.onnx`` is the deterministic actor with the run's observation normalisation folded in:
 input ``observation`` (float64, ``[batch, observation size]``), output ``action`` (float32,
-``[batch, action size]``, clipped to the action space, as SB3's ``predict`` clips it). The
+``[batch, action size]``, clipped to the action space, as SB3's ``predict`` and RLlib's env
+runners do). The
 graph is written from the weights (``Gemm`` and activation nodes), so what it computes is
 plain to read. ``deploy.json`` is the env's deploy contract (:func:`cpg_env.contract.
 deploy_contract`) plus the policy's file, hash and normalisation and the run's config and its
 hash. :class:`cpg_env.deploy.Controller` runs the two on NumPy and onnxruntime alone.
 
-Needs the ``deploy`` extra (``onnx``, ``onnxruntime``). A policy that is not a plain MLP
-(a recurrent one, another feature extractor) is refused with one line and exit 2.
+Needs the ``deploy`` extra (``onnx``, ``onnxruntime``). Either backend's MLP exports (SB3's
+``MlpPolicy``, RLlib's default PPO module); any other policy (a recurrent one, another feature
+extractor) is refused with one line and exit 2.
 """
 
 from __future__ import annotations
@@ -36,22 +38,49 @@ ACTIVATIONS = {"Tanh": "Tanh", "ReLU": "Relu", "ELU": "Elu", "Sigmoid": "Sigmoid
 
 @dataclass(frozen=True)
 class Mlp:
-    """A deterministic actor as plain arrays: ``action = clip(f(norm(obs)), low, high)``.
+    """A deterministic actor as plain arrays:
+    ``action = clip(offset + scale * f(norm(obs)), low, high)``.
 
     ``layers``: ``(W (out, in), b (out,), activation or None)`` in order; ``norm``: the
-    observation normalisation ``clip((obs - mean) / sqrt(var + epsilon), -clip, clip)``, or
-    None."""
+    observation normalisation ``clip((obs - mean) / divisor, -clip, clip)``, or None."""
 
     layers: tuple[tuple[np.ndarray, np.ndarray, str | None], ...]
     norm: dict[str, Any] | None
     low: np.ndarray
     high: np.ndarray
+    scale: np.ndarray | float = 1.0
+    offset: np.ndarray | float = 0.0
 
 
-def mlp_of_agent(agent: Any) -> Mlp:
-    """The :class:`Mlp` of a loaded SB3 agent (:func:`agents.backends.load_agent`); a
-    ConfigError naming what is not an MLP."""
+def _layers(modules: list[Any], rows: int | None = None) -> list[tuple[Any, Any, str | None]]:
+    """Linear layers and their activations from torch leaf modules in order (a ConfigError
+    naming any other module); ``rows``: keep the last layer's first ``rows`` outputs (the
+    Gaussian's means of a head that also outputs its log-stds)."""
     import torch
+
+    layers: list[tuple[Any, Any, str | None]] = []
+    for module in modules:
+        if isinstance(module, torch.nn.Linear):
+            weight, bias = (p.detach().cpu().numpy().astype(np.float32)
+                            for p in (module.weight, module.bias))  # fmt: skip
+            layers.append((weight, bias, None))
+        elif type(module).__name__ in ACTIVATIONS and layers and layers[-1][2] is None:
+            w, b, _ = layers[-1]
+            layers[-1] = (w, b, ACTIVATIONS[type(module).__name__])
+        else:
+            raise ConfigError(
+                f"only MLP policies export (Linear layers and {', '.join(ACTIVATIONS)}), got "
+                f"the layer {module!r}"
+            )
+    if not layers:
+        raise ConfigError("the policy has no Linear layer to export")
+    if rows is not None:
+        w, b, activation = layers[-1]
+        layers[-1] = (w[:rows], b[:rows], activation)
+    return layers
+
+
+def _sb3_mlp(agent: Any) -> Mlp:
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
@@ -63,27 +92,66 @@ def mlp_of_agent(agent: Any) -> Mlp:
             f"only MLP policies export, got the feature extractor "
             f"{type(policy.pi_features_extractor).__name__}"
         )
-    layers: list[tuple[np.ndarray, np.ndarray, str | None]] = []
-    modules = [*policy.mlp_extractor.policy_net, policy.action_net]
-    for module in modules:
-        if isinstance(module, torch.nn.Linear):
-            weight, bias = (p.detach().cpu().numpy().astype(np.float32)
-                            for p in (module.weight, module.bias))  # fmt: skip
-            layers.append((weight, bias, None))
-        elif type(module).__name__ in ACTIVATIONS and layers and layers[-1][2] is None:
-            w, b, _ = layers[-1]
-            layers[-1] = (w, b, ACTIVATIONS[type(module).__name__])
-        else:
-            raise ConfigError(f"only MLP policies export, got the layer {module!r}")
+    layers = _layers([*policy.mlp_extractor.policy_net, policy.action_net])
     norm = None
     if agent.normalizer is not None and agent.normalizer.norm_obs:
-        rms = agent.normalizer.obs_rms
+        rms, eps = agent.normalizer.obs_rms, float(agent.normalizer.epsilon)
         norm = {"mean": np.asarray(rms.mean, dtype=np.float64),
-                "var": np.asarray(rms.var, dtype=np.float64),
-                "epsilon": float(agent.normalizer.epsilon),
+                "divisor": np.sqrt(np.asarray(rms.var, dtype=np.float64) + eps),
                 "clip": float(agent.normalizer.clip_obs)}  # fmt: skip
     space = agent.model.action_space
     return Mlp(tuple(layers), norm, np.asarray(space.low), np.asarray(space.high))
+
+
+# RLlib's MeanStdFilter divides by std + this (ray.rllib.utils.numpy.SMALL_NUMBER)
+RLLIB_SMALL_NUMBER = 1e-6
+
+
+def _rllib_mlp(agent: Any) -> Mlp:
+    """RLlib's default PPO module: its actor encoder (or the shared one), then the pi head,
+    whose first half of outputs are the Gaussian's means; the MeanStdFilter; the action
+    unsquashed from [-1, 1] into the space (``normalize_actions``) or clipped into it."""
+    leaves = [
+        (name, module) for name, module in agent.module.named_modules()
+        if not list(module.children())
+    ]  # fmt: skip
+    actor = [m for n, m in leaves if n.startswith(("encoder.actor_encoder.", "encoder.encoder."))]
+    head = [m for n, m in leaves if n.startswith("pi.")]
+    if (
+        not actor
+        or not head
+        or len(actor)
+        + len(head)
+        + sum(n.startswith(("vf.", "encoder.critic_encoder.")) for n, _ in leaves)
+        != len(leaves)
+    ):
+        raise ConfigError(
+            f"only RLlib's default MLP module exports, got {type(agent.module).__name__}"
+        )
+    space = agent.action_space
+    size = int(np.prod(space.shape))
+    layers = _layers([*actor, *head], rows=size)
+    norm = None
+    f = agent.filter
+    if f is not None:
+        stats = f.running_stats
+        norm = {"mean": np.asarray(stats.mean, dtype=np.float64) if f.demean else np.zeros(size),
+                "divisor": np.asarray(stats.std, dtype=np.float64) + RLLIB_SMALL_NUMBER
+                if f.destd else np.ones(size), "clip": float(f.clip or np.inf)}  # fmt: skip
+    low, high = np.asarray(space.low, dtype=np.float64), np.asarray(space.high, dtype=np.float64)
+    if agent.normalize_actions:
+        return Mlp(tuple(layers), norm, low, high, (high - low) / 2.0, low + (high - low) / 2.0)
+    if agent.clip_actions:
+        return Mlp(tuple(layers), norm, low, high)
+    return Mlp(tuple(layers), norm, np.full(size, -np.inf), np.full(size, np.inf))
+
+
+def mlp_of_agent(agent: Any) -> Mlp:
+    """The :class:`Mlp` of a loaded agent of either backend
+    (:func:`agents.backends.load_agent`); a ConfigError naming what is not an MLP."""
+    if hasattr(agent, "module"):  # agents.rllib.agent.RLlibAgent
+        return _rllib_mlp(agent)
+    return _sb3_mlp(agent)
 
 
 def onnx_model(mlp: Mlp, observation_size: int) -> Any:
@@ -99,10 +167,10 @@ def onnx_model(mlp: Mlp, observation_size: int) -> Any:
 
     x = "observation"
     if mlp.norm is not None:
-        std = np.sqrt(mlp.norm["var"] + mlp.norm["epsilon"])
+        divisor = np.asarray(mlp.norm["divisor"], dtype=np.float64)
         nodes += [
             helper.make_node("Sub", [x, const("obs_mean", mlp.norm["mean"])], ["centred"]),
-            helper.make_node("Div", ["centred", const("obs_std", std)], ["scaled"]),
+            helper.make_node("Div", ["centred", const("obs_divisor", divisor)], ["scaled"]),
             helper.make_node(
                 "Clip",
                 [
@@ -125,10 +193,18 @@ def onnx_model(mlp: Mlp, observation_size: int) -> Any:
             nodes.append(helper.make_node(activation, [y], [f"h{i + 1}"]))
             y = f"h{i + 1}"
         x = y
+    size = mlp.layers[-1][0].shape[0]
+    if not (np.all(np.asarray(mlp.scale) == 1.0) and np.all(np.asarray(mlp.offset) == 0.0)):
+        scale = np.broadcast_to(np.asarray(mlp.scale, dtype=np.float32), (size,)).copy()
+        offset = np.broadcast_to(np.asarray(mlp.offset, dtype=np.float32), (size,)).copy()
+        nodes += [
+            helper.make_node("Mul", [x, const("act_scale", scale)], ["scaled_action"]),
+            helper.make_node("Add", ["scaled_action", const("act_offset", offset)], ["shifted"]),
+        ]
+        x = "shifted"
     low, high = mlp.low.astype(np.float32), mlp.high.astype(np.float32)
     nodes.append(helper.make_node("Max", [x, const("act_low", low)], ["above_low"]))
     nodes.append(helper.make_node("Min", ["above_low", const("act_high", high)], ["action"]))
-    size = mlp.layers[-1][0].shape[0]
     graph = helper.make_graph(
         nodes,
         "cpg_env_policy",
@@ -153,12 +229,7 @@ def export_run(run_dir: str | Path, out: str | Path, best: bool = False) -> dict
     run_dir, out = Path(run_dir), Path(out)
     if not run_dir.is_dir():
         raise ConfigError(f"run directory not found: {run_dir}")
-    config = load_run_config(run_dir)
-    if config.get("backend", "sb3") != "sb3":
-        raise ConfigError(
-            f"{run_dir} is a {config['backend']} run; agents.export reads SB3 runs (an RLlib "
-            "policy exports through its own RLModule, which this package does not read yet)"
-        )
+    config = load_run_config(run_dir)  # an RLlib run's refuses here without Ray installed
     import gymnasium as gym
 
     import cpg_env  # noqa: F401  registers the ids

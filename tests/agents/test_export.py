@@ -40,29 +40,28 @@ def _layer(env):
     return None
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", RUNS)
-def test_the_exported_policy_acts_as_the_run_and_drives_mujoco_to_its_return(name, tmp_path):
-    from agents.backends import load_agent
-    from agents.episodes import evaluate
+def worst_action_gap(agent, out, steps: int = 200) -> float:
+    """Largest difference between the ONNX actor's and the agent's actions over an episode."""
     from cpg_env.deploy import Controller
 
-    run_dir, out = exported(name, tmp_path)
-    agent, seed = load_agent(run_dir), 5
-    env = gym.make(registry_id(agent.env_id), **agent.env_kwargs)
-
-    # the ONNX actor against the torch policy, on the observations of an episode
     controller = Controller(out)
+    env = gym.make(registry_id(agent.env_id), **agent.env_kwargs)
     obs, _ = env.reset(seed=0)
     worst = 0.0
-    for _ in range(200):
+    for _ in range(steps):
         action = agent.act(obs)
-        worst = max(worst, np.abs(controller.act(obs) - action).max())
+        worst = max(worst, float(np.abs(controller.act(obs) - action).max()))
         obs, *_ = env.step(action)
-    assert worst <= 1e-5
+    return worst
 
-    # MuJoCo stepped with the controller's targets alone, scored by the robot's own reward
-    expected = evaluate(agent, episodes=1, seed=seed)["mean_return"]
+
+def controller_return(agent, out, seed: int) -> float:
+    """The return of an episode of MuJoCo stepped with the targets of the controller of
+    ``out`` alone, scored by the robot's own reward (the env only resets the world)."""
+    from cpg_env.deploy import Controller
+
+    controller = Controller(out)
+    env = gym.make(registry_id(agent.env_id), **agent.env_kwargs)
     robot, layer = env.unwrapped, _layer(env)
     obs, info = env.reset(seed=seed)  # the world's initial state: the robot's reset noise
     if layer is None:  # a raw twin: its robot plays per-step targets all the same
@@ -78,8 +77,20 @@ def test_the_exported_policy_acts_as_the_run_and_drives_mujoco_to_its_return(nam
             reward -= float(force_cost(layer.ctrl_cost_weight, forces))
         total, steps = total + reward, steps + 1
         if terminated or steps >= env.spec.max_episode_steps:
-            break
-    assert total == pytest.approx(expected, rel=1e-5, abs=1e-6)
+            return total
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", RUNS)
+def test_the_exported_policy_acts_as_the_run_and_drives_mujoco_to_its_return(name, tmp_path):
+    from agents.backends import load_agent
+    from agents.episodes import evaluate
+
+    run_dir, out = exported(name, tmp_path)
+    agent = load_agent(run_dir)
+    assert worst_action_gap(agent, out) <= 1e-5
+    expected = evaluate(agent, episodes=1, seed=5)["mean_return"]
+    assert controller_return(agent, out, seed=5) == pytest.approx(expected, rel=1e-5, abs=1e-6)
 
 
 def test_a_missing_run_is_refused_in_one_line(tmp_path):
@@ -90,7 +101,7 @@ def test_a_missing_run_is_refused_in_one_line(tmp_path):
     assert "run directory not found" in done.stderr
 
 
-def test_a_run_of_another_backend_is_refused_in_one_line(tmp_path):
+def test_an_rllib_run_that_cannot_load_is_refused_in_one_line(tmp_path):
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "config.yaml").write_text(
         (ROOT / "configs" / "swimmer_cpg_rllib.yaml").read_text()
@@ -99,6 +110,18 @@ def test_a_run_of_another_backend_is_refused_in_one_line(tmp_path):
                cwd=tmp_path)  # fmt: skip
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0
-    # without Ray installed the config is refused first; with it, the backend
-    assert "is a rllib run" in done.stderr or "needs Ray RLlib" in done.stderr
+    # without Ray installed the config is refused; with it, the missing checkpoint
+    assert "needs Ray RLlib" in done.stderr or "no complete checkpoint/" in done.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_a_policy_that_is_not_an_mlp_is_refused_by_name():
+    import torch
+
+    from agents.errors import ConfigError
+    from agents.export import _layers
+
+    with pytest.raises(ConfigError, match=r"only MLP policies export .* got the layer LSTM"):
+        _layers([torch.nn.Linear(3, 4), torch.nn.Tanh(), torch.nn.LSTM(4, 4)])
+    w, b, activation = _layers([torch.nn.Linear(3, 8), torch.nn.ReLU()], rows=2)[0]
+    assert w.shape == (2, 3) and b.shape == (2,) and activation == "Relu"

@@ -173,6 +173,24 @@ def test_reloaded_agent_normalises_observations_as_in_training(cluster_run):
     assert not np.allclose(agent.act(obs), np.clip(raw["action_dist_inputs"][:, :n].numpy(), -1, 1))
 
 
+def test_an_exported_rllib_policy_acts_as_the_run_and_drives_mujoco_to_its_return(
+    cluster_run, tmp_path
+):
+    pytest.importorskip("onnxruntime", reason="the deploy extra is not installed")
+    from agents.backends import load_agent
+    from agents.episodes import evaluate
+    from tests.agents.test_export import controller_return, worst_action_gap
+
+    run_dir, out = cluster_run[0], tmp_path / "export"
+    done = run("-m", "agents.export", str(run_dir), "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((out / "deploy.json").read_text())["run"]["backend"] == "rllib"
+    agent = load_agent(run_dir)
+    assert worst_action_gap(agent, out) <= 1e-5
+    expected = evaluate(agent, episodes=1, seed=5)["mean_return"]
+    assert controller_return(agent, out, seed=5) == pytest.approx(expected, rel=1e-5, abs=1e-6)
+
+
 def test_a_crash_while_saving_leaves_the_last_complete_checkpoint(cluster_run, tmp_path):
     from agents.backends import load_agent
     from agents.rllib.checkpoints import complete_checkpoint

@@ -58,8 +58,8 @@ def random_mlp(env: gym.Env, seed: int = 0, hidden: int = 32) -> Mlp:
         (rng.normal(0, 0.8, (n_act, hidden)).astype(np.float32),
          rng.normal(0, 0.1, n_act).astype(np.float32), None),
     )  # fmt: skip
-    norm = {"mean": rng.normal(0, 0.3, n_obs), "var": rng.uniform(0.5, 2.0, n_obs),
-            "epsilon": 1e-8, "clip": 10.0}  # fmt: skip
+    norm = {"mean": rng.normal(0, 0.3, n_obs), "divisor": rng.uniform(0.7, 1.5, n_obs),
+            "clip": 10.0}  # fmt: skip
     return Mlp(layers, norm, env.action_space.low, env.action_space.high)
 
 
