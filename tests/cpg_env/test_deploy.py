@@ -102,6 +102,27 @@ def test_the_controller_gives_the_envs_observation_and_targets_over_episodes(cas
     assert worst_target <= 1e-9
 
 
+EVERY_ID = [*cpg_env.ENV_IDS, *cpg_env.RAW_ENV_IDS, *cpg_env.FOOT_SPACE_IDS]
+
+
+@pytest.mark.parametrize("env_id", EVERY_ID)
+def test_every_registered_id_exports_and_the_controller_rebuilds_its_targets(env_id, tmp_path):
+    env = gym.make(env_id, max_episode_steps=6)
+    write_export(env, random_mlp(env, seed=3), tmp_path)
+    controller, layer, robot = Controller(tmp_path), _layer(env), env.unwrapped
+    obs, info = env.reset(seed=2)
+    controller.reset(phase=_phase(layer, info))
+    for t in range(14):
+        targets = controller.step(obs[: controller.robot_size])
+        np.testing.assert_allclose(controller.observation, obs, rtol=0, atol=1e-12)
+        obs, _, terminated, truncated, info = env.step(controller.action.astype(np.float32))
+        applied = robot.data.ctrl[None] if layer is None else layer._commands
+        np.testing.assert_allclose(targets, np.broadcast_to(applied, targets.shape), atol=1e-9)
+        if terminated or truncated:
+            obs, info = env.reset(seed=10 + t)
+            controller.reset(phase=_phase(layer, info))
+
+
 def test_the_raw_twin_holds_its_target_over_the_physics_steps(tmp_path):
     env = gym.make("cpg_env/Go1Raw-v0")
     write_export(env, random_mlp(env), tmp_path)
