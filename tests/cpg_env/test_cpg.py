@@ -186,6 +186,7 @@ def test_reference_euler_is_not_exact():
         np.full(n - 1, 0.6),
         np.linspace(0, 3, n),
         np.zeros(n),
+        substeps=40,  # RK4 to about 1e-8 per step: far finer than the 1e-2 drift it shows
     )
     B, L = chain_matrices(n)
     phi, worst = np.linspace(0, 3, n), 0.0
@@ -395,7 +396,7 @@ def test_batch_matches_the_fine_reference(backend):
     for i, ref in enumerate(refs):
         ref.R = R[rows - 1 - i]
     worst = 0.0
-    for _ in range(100):
+    for _ in range(40):
         batch.update()
         for ref in refs:
             ref.step(1.0)

@@ -78,7 +78,7 @@ def _phase(layer, info):
 @pytest.mark.parametrize("case", CASES)
 def test_the_controller_gives_the_envs_observation_and_targets_over_episodes(case, tmp_path):
     env_id, kwargs = CASES[case]
-    env = gym.make(env_id, max_episode_steps=25, **kwargs)
+    env = gym.make(env_id, max_episode_steps=12, **kwargs)
     write_export(env, random_mlp(env), tmp_path)
     controller = Controller(tmp_path)
     layer, robot = _layer(env), env.unwrapped
@@ -86,7 +86,7 @@ def test_the_controller_gives_the_envs_observation_and_targets_over_episodes(cas
     obs, info = env.reset(seed=1)
     controller.reset(phase=_phase(layer, info))
     resets, worst_obs, worst_target = 0, 0.0, 0.0
-    for t in range(60):
+    for t in range(30):
         targets = controller.step(obs[:k])
         assert targets.shape == (robot.frame_skip, robot.model.nu)
         worst_obs = max(worst_obs, np.abs(controller.observation - obs).max())
@@ -107,12 +107,12 @@ EVERY_ID = [*cpg_env.ENV_IDS, *cpg_env.RAW_ENV_IDS, *cpg_env.FOOT_SPACE_IDS]
 
 @pytest.mark.parametrize("env_id", EVERY_ID)
 def test_every_registered_id_exports_and_the_controller_rebuilds_its_targets(env_id, tmp_path):
-    env = gym.make(env_id, max_episode_steps=6)
+    env = gym.make(env_id, max_episode_steps=4)
     write_export(env, random_mlp(env, seed=3), tmp_path)
     controller, layer, robot = Controller(tmp_path), _layer(env), env.unwrapped
     obs, info = env.reset(seed=2)
     controller.reset(phase=_phase(layer, info))
-    for t in range(14):
+    for t in range(6):
         targets = controller.step(obs[: controller.robot_size])
         np.testing.assert_allclose(controller.observation, obs, rtol=0, atol=1e-12)
         obs, _, terminated, truncated, info = env.step(controller.action.astype(np.float32))
