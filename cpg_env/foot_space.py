@@ -491,6 +491,41 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     def load_state_arrays(self, arrays: dict[str, Any]) -> None:
         self.cpg.load_state_arrays(arrays)
 
+    def set_gait(self, gait: str) -> None:
+        """Switch to the phase pattern ``gait`` of :data:`GAITS` from the next step on.
+
+        Its phase shifts become the CPG's targets; the coupling carries the legs' phases there
+        smoothly, with no jump in any foot or servo target: the lags converge at
+        ``coupling_rate`` times the eigenvalues of the legs' tree (``B^T B``: 0.59, 2 and
+        3.41), so at the default 5/s the slowest mode has a time constant of 0.34 s, 95 % of
+        the way in about 1 s (docs/cpg.md, Phases). Amplitudes, frequencies and step
+        directions are left as they are; resets draw the new pattern's phases. ``gait=None``
+        layers learn their phase shifts and have no pattern to switch (a ValueError names the
+        choices). The switch is not part of the constructor's settings: a pickled copy, and an
+        exact resume, start from the constructor's gait.
+
+        Example:
+            >>> import gymnasium as gym, cpg_env
+            >>> env = gym.make("cpg_env/Go1Foot-v0")
+            >>> env.get_wrapper_attr("set_gait")("pace")
+            >>> env.get_wrapper_attr("gait")
+            'pace'
+        """
+        if self.gait is None:
+            raise ValueError(
+                "gait=None learns the phase shifts (they are the policy's action): there is no "
+                f"pattern to switch; make the env with a gait of {sorted(GAITS)} to switch gaits"
+            )
+        if not isinstance(gait, str) or gait not in GAITS:
+            raise ValueError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")
+        dp = phase_shifts_for(GAITS[gait], [list(p) for p in LEG_COUPLING])
+        where = self.cpg.input_slices["dp"]
+        self.u0[where] = dp
+        self.u_reset[where] = dp
+        if self.prior is not None:
+            self._prior_dp = dp.copy()
+        self.gait = gait
+
     def action_for(self, **values: Any) -> np.ndarray:
         """The action that sets the learned inputs to the given values (others mid-range), in
         the constructor's units (mu, Hz, rad): how an open-loop gait is written as a policy."""

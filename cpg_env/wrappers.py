@@ -296,6 +296,38 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         info["cpg_state"] = state = self.cpg.state[0]
         return self._observation(obs, state), info
 
+    def set_phase_shift(self, phase_shift: Any) -> None:
+        """New fixed phase shifts (rad, one per coupled pair, or one for all) from the next
+        step on: a gait switched at run time. The coupling carries the phases there smoothly,
+        with no jump in any output: the lags converge at ``mu`` times the eigenvalues of the
+        coupling graph's ``B^T B`` (docs/cpg.md, Phases). Learned phase shifts (an action
+        block) are the policy's and are refused. The new value is not part of the
+        constructor's settings (a pickled copy, and an exact resume, start from those).
+
+        Example:
+            >>> import gymnasium as gym, cpg_env
+            >>> from cpg_env.cpg import phase_shifts_for
+            >>> from cpg_env.robots import go1
+            >>> env = gym.make("cpg_env/Go1-v0")   # a trot
+            >>> pace = phase_shifts_for(go1.GAITS["pace"], go1.COUPLING)
+            >>> env.get_wrapper_attr("set_phase_shift")(pace)
+        """
+        if any(block.name == "phase_shift" for block in self.action_layout):
+            raise ValueError(
+                "the phase shifts are learned here (an action block): the policy sets them"
+            )
+        where = self.cpg.input_slices["dp"]
+        values = np.asarray(phase_shift, dtype=float)
+        size = where.stop - where.start
+        if values.ndim == 0:
+            values = np.full(size, float(values))
+        if values.shape != (size,) or not np.all(np.isfinite(values)):
+            raise ValueError(
+                f"phase_shift must be {size} finite values (one per coupled pair), got "
+                f"{np.asarray(phase_shift).tolist()}"
+            )
+        self.action_map.u0[where] = values
+
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The CPG's state and inputs (cpg_env.state: exact resume)."""
         return self.cpg.state_arrays()
