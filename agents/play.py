@@ -7,7 +7,9 @@ from the keyboard.
 Keys (on a commanded robot, the Go1): arrow up and down change the forward velocity by 0.1 m/s,
 arrow left and right the lateral one, Page Up and Page Down the yaw rate by 0.2 rad/s, Home
 stands still (zero command). On a foot-space CPG around the command prior, Insert and Delete
-change the gait's frequency by 0.25 Hz. Commands stay within the task's ranges; the episode
+change the gait's frequency by 0.25 Hz. On a CPG arm with a gait preset (the foot-space CPG,
+the Go1's and the Ant's joint-space CPGs), End switches to the next preset, which the coupling
+carries the legs into smoothly (docs/gaits.md). Commands stay within the task's ranges; the episode
 restarts with the same command when it ends. The top left shows the env's live command and the
 measured velocity (trunk frame, averaged over about 0.5 s); the terminal prints both once a
 second and on every change. The viewer's
@@ -35,7 +37,7 @@ __all__ = ["KEYS", "Keyboard", "main"]
 
 # GLFW key codes (what mujoco.viewer's key_callback receives)
 UP, DOWN, LEFT, RIGHT = 265, 264, 263, 262
-PAGE_UP, PAGE_DOWN, HOME, INSERT, DELETE = 266, 267, 268, 260, 261
+PAGE_UP, PAGE_DOWN, HOME, END, INSERT, DELETE = 266, 267, 268, 269, 260, 261
 LINEAR_STEP, YAW_STEP, FREQUENCY_STEP = 0.1, 0.2, 0.25  # m/s, rad/s, Hz
 FREQUENCY_RANGE = (1.0, 5.0)  # Hz, of the prior's gait
 SMOOTHING_S = 0.5  # the measured velocity shown: an exponential average over about this long
@@ -44,7 +46,7 @@ KEYS = {
     LEFT: ("vy", LINEAR_STEP), RIGHT: ("vy", -LINEAR_STEP),
     PAGE_UP: ("wz", YAW_STEP), PAGE_DOWN: ("wz", -YAW_STEP),
     HOME: ("stand", 0.0), INSERT: ("frequency", FREQUENCY_STEP),
-    DELETE: ("frequency", -FREQUENCY_STEP),
+    DELETE: ("frequency", -FREQUENCY_STEP), END: ("gait", 1),
 }  # fmt: skip
 HEADLESS = (
     "no display to open MuJoCo's viewer on ({why}); record a video instead: python -m "
@@ -79,6 +81,7 @@ class Keyboard:
         start = np.zeros(3) if command is None else np.asarray(command, dtype=float)
         self.command = np.clip(start, self.low, self.high)
         self.prior = getattr(self.layer, "prior", None)
+        self.gaits, self.gait = self._gait_presets(env)
         self._queue: list[int] = []
         self.notes: list[str] = []  # what a key could not change, said once each
 
@@ -99,6 +102,8 @@ class Keyboard:
             what, step = KEYS[key]
             if what == "frequency":
                 changed |= self._frequency(step)
+            elif what == "gait":
+                changed |= self._next_gait()
             elif not self.commanded:
                 self._note("this robot has no velocity command: the keys change nothing")
             else:
@@ -113,6 +118,39 @@ class Keyboard:
         if changed and self.commanded:
             self.robot.hold_command(self.command)
         return changed
+
+    def _gait_presets(self, env: Any) -> tuple[tuple[str, ...], str | None]:
+        """The presets End cycles through and the current one (none where phase shifts are
+        learned or the robot has no presets)."""
+        from cpg_env.foot_space import GAITS, FootSpaceCPG
+        from cpg_env.robots import robot_for
+
+        if isinstance(self.layer, FootSpaceCPG):
+            gait = self.layer.gait
+            return (tuple(GAITS), gait) if gait is not None else ((), None)
+        if self.layer is None or env.spec is None:
+            return (), None
+        gait = env.spec.kwargs.get("gait", "trot")
+        names = robot_for(env.spec.id).gaits
+        learned = any(b.name == "phase_shift" for b in self.layer.action_layout)
+        return (names, gait) if names and gait in names and not learned else ((), None)
+
+    def _next_gait(self) -> bool:
+        if not self.gaits or self.gait is None:
+            self._note("this arm has no gait preset to switch (its phase shifts are learned, or "
+                       "its robot has none)")  # fmt: skip
+            return False
+        from cpg_env.foot_space import FootSpaceCPG
+        from cpg_env.robots import robot_for
+
+        gait = self.gaits[(self.gaits.index(self.gait) + 1) % len(self.gaits)]
+        if isinstance(self.layer, FootSpaceCPG):
+            self.layer.set_gait(gait)
+        else:
+            shifts = robot_for(self.robot.spec.id).gait_phase_shifts(gait)
+            self.layer.set_phase_shift(shifts)
+        self.gait = gait
+        return True
 
     def _frequency(self, step: float) -> bool:
         if self.prior is None:
@@ -158,9 +196,11 @@ def status(robot: Any, keyboard: Keyboard, velocity: np.ndarray, t: float) -> tu
         values.append(f"vx {c[0]:+.2f}  vy {c[1]:+.2f}  wz {c[2]:+.2f}")
     labels.append("measured")
     values.append(f"vx {velocity[0]:+.2f}  vy {velocity[1]:+.2f}  wz {velocity[2]:+.2f}")
-    if keyboard.frequency is not None:
+    if keyboard.gait is not None or keyboard.frequency is not None:
         labels.append("gait")
-        values.append(f"{keyboard.frequency:.2f} Hz")
+        parts = [keyboard.gait or "", "" if keyboard.frequency is None else
+                 f"{keyboard.frequency:.2f} Hz"]  # fmt: skip
+        values.append(" ".join(p for p in parts if p))
     return "\n".join(labels), "\n".join(values)
 
 
@@ -322,7 +362,8 @@ def main(argv: list[str] | None = None) -> int:
         agent, source = policy_of(args)
         set_torch_threads(args.torch_threads)
         print(f"agents.play: {source}; keys: arrows vx/vy, Page Up/Down yaw rate, Home stand, "
-              "Insert/Delete gait frequency (command prior)", flush=True)  # fmt: skip
+              "End next gait, Insert/Delete gait frequency (command prior)",
+              flush=True)  # fmt: skip
         play(agent, command, args.seed, args.seconds, args.ui)
     except (ConfigError, OSError) as err:
         print(f"agents.play: error: {str(err).replace('RUN_DIR', run)}", file=sys.stderr)

@@ -82,6 +82,8 @@ class Robot:
             go to ``gymnasium.make``.
         preset_keys: keywords of ``cpg_settings`` beyond CPGAction's (the Ant's ``gait``).
         foot_open_loop: the foot-space open loop's fixed inputs (by name, for ``action_for``).
+        gaits, coupling: the joint-space CPG's gait presets (channel phases by name) and the
+            coupling they are on; ``gait_phase_shifts(name)`` gives a preset's phase shifts.
     """
 
     name: str
@@ -130,6 +132,15 @@ class Robot:
     @property
     def foot_open_loop(self) -> dict[str, Any] | None:
         return _load(self.parts).foot_open_loop
+
+    @property
+    def gaits(self) -> tuple[str, ...]:
+        """The joint-space CPG's gait presets, by name (none for robots without)."""
+        return tuple(_load(self.parts).gaits or ())
+
+    def gait_phase_shifts(self, gait: str) -> Any:
+        """The joint-space CPG's phase shifts of the preset ``gait``."""
+        return _load(self.parts).gait_phase_shifts(gait)
 
     def robot_keywords(self) -> tuple[str, ...]:
         """Keywords the robot's env takes: its classes' own, then MujocoEnv's (render_mode...)."""

@@ -202,4 +202,13 @@ ANT_OPEN_LOOP = {
     "offset": [0.453, 0.628, -0.187, -0.915, 0.317, -0.992, -0.343, 0.799],
 }
 
-ANT = RobotParts(AntEnv, AntRawEnv, AntTask, ant_cpg, ANT_OPEN_LOOP, preset_keys=("gait",))
+ANT = RobotParts(
+    AntEnv,
+    AntRawEnv,
+    AntTask,
+    ant_cpg,
+    ANT_OPEN_LOOP,
+    preset_keys=("gait",),
+    gaits=GAITS,
+    coupling=COUPLING,
+)

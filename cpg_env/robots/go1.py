@@ -846,4 +846,6 @@ GO1 = RobotParts(
     GO1_OPEN_LOOP,
     preset_keys=("gait",),
     foot_open_loop=GO1_FOOT_OPEN_LOOP,
+    gaits=GAITS,
+    coupling=COUPLING,
 )

@@ -172,6 +172,17 @@ class RobotParts:
     open_loop: dict[str, Any]
     preset_keys: tuple[str, ...] = ()
     foot_open_loop: dict[str, Any] | None = None
+    # the joint-space CPG's gait presets: channel phases by name, on this coupling's pairs
+    gaits: Mapping[str, Any] | None = None
+    coupling: Sequence[Sequence[int]] = ()
+
+    def gait_phase_shifts(self, gait: str) -> FloatArray:
+        """The joint-space CPG's phase shifts of the preset ``gait`` (CPGAction's
+        ``set_phase_shift`` takes them at run time); a ValueError names the presets."""
+        if not self.gaits or gait not in self.gaits:
+            names = sorted(self.gaits or ())
+            raise ValueError(f"gait must be one of {names}, got {gait!r}")
+        return phase_shifts_for(self.gaits[gait], self.coupling)
 
 
 def with_gaits(

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import cpg_env  # noqa: F401
-from agents.play import DELETE, DOWN, HOME, INSERT, PAGE_UP, UP, Keyboard
+from agents.play import DELETE, DOWN, END, HOME, INSERT, PAGE_UP, UP, Keyboard
 from tests.agents.test_cli import ROOT
 
 PRIOR = ["--open-loop", "cpg_env/Go1Foot-v0", "--params", "{make_kwargs: {command_prior: true}}"]
@@ -46,6 +46,25 @@ def test_keys_change_the_envs_live_command_within_its_ranges_and_the_priors_freq
     assert keyboard.reset_options()["command"].tolist() == [0.0, 0.0, 0.0]
 
 
+@pytest.mark.parametrize("env_id", ["cpg_env/Go1Foot-v0", "cpg_env/Go1-v0"])
+def test_end_cycles_the_gait_presets_into_the_cpgs_targets(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    keyboard = Keyboard(env)
+    assert keyboard.gait == "trot"
+    dp = env.get_wrapper_attr("cpg").input_slices["dp"]
+    for expected in ("pace", "bound", "walk", "pronk", "trot"):
+        keyboard.press(END)
+        assert keyboard.apply()
+        assert keyboard.gait == expected
+        if env_id.endswith("Foot-v0"):
+            assert env.get_wrapper_attr("gait") == expected
+        else:
+            u0 = env.get_wrapper_attr("action_map").u0
+            shifts = cpg_env.robots.robot_for(env_id).gait_phase_shifts(expected)
+            np.testing.assert_array_equal(u0[dp], shifts)
+
+
 def test_keys_say_once_what_they_cannot_change(capsys):
     swimmer = Keyboard(gym.make("cpg_env/Swimmer-v0"))
     for _ in range(3):
@@ -54,10 +73,15 @@ def test_keys_say_once_what_they_cannot_change(capsys):
     go1 = Keyboard(gym.make("cpg_env/Go1-v0"))
     go1.press(INSERT)
     assert not go1.apply()
+    learned = Keyboard(gym.make("cpg_env/Go1Foot-v0", gait=None))
+    learned.press(END)
+    assert not learned.apply()
     out = capsys.readouterr().out.splitlines()
     assert out == [
         "agents.play: this robot has no velocity command: the keys change nothing",
         "agents.play: the policy sets the gait's frequency on this arm (no command prior)",
+        "agents.play: this arm has no gait preset to switch (its phase shifts are learned, or "
+        "its robot has none)",
     ]
 
 
@@ -157,10 +181,10 @@ def test_a_real_viewer_takes_keys_changes_the_command_and_shows_the_robot(xvfb, 
         window = _x(xvfb, "xdotool", "search", "--sync", "--name", "MuJoCo").stdout.split()
         assert window, "no MuJoCo window"
         _x(xvfb, "xdotool", "windowfocus", "--sync", window[0])
-        _x(xvfb, "xdotool", "key", "Up", "Up", "Prior", "Insert")
-        lines = _wait_for(play, lambda line: "command vx +0.20" in line, timeout=30)
+        _x(xvfb, "xdotool", "key", "Up", "Up", "Prior", "Insert", "End")
+        lines = _wait_for(play, lambda line: "gait pace 3.25 Hz" in line, timeout=30)
         changed = lines[-1]
-        assert "vy +0.00  wz +0.20" in changed and "gait 3.25 Hz" in changed
+        assert "command vx +0.20  vy +0.00  wz +0.20" in changed
         time.sleep(3.0)  # a few frames of the robot walking at the new command
         shot = read_xwd(_x(xvfb, "xwd", "-id", window[0], "-silent").stdout)
         height, width, _ = shot.shape
