@@ -50,6 +50,7 @@ ARMS = {
 }
 SEEDS = range(10)
 TARGET = 0.25  # m/s of planar error: "follows its commands"
+LONG_RUN = 3_000_000  # the best CPG arm and the best twin trained on to here
 LIN, YAW = "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel"
 REFERENCES = {
     "prior open loop": "go1_prior_open_loop_suite.json",
@@ -204,6 +205,18 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"0.20: {verdict(lin <= 0.20)}), yaw error {yaw:.3f} rad/s (0.25: "
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
+    long = LONG_RUN
+    if at(cpg, long) or at(raw, long):
+        cells = []
+        for v in ("prior_cpg", "prior_raw"):
+            records = at(found[v], long)
+            if records:
+                lin, yaw, falls = (iqm_ci(np.array([r[k] for r in records]))[0]
+                                   for k in (LIN, YAW, "fall_rate"))  # fmt: skip
+                cells.append(f"{v} (n={len(records)}) planar error {lin:.3f} m/s, yaw error "
+                             f"{yaw:.3f} rad/s, falls {100 * falls:.1f} %")  # fmt: skip
+        out.append(f"- At {long:,} steps, the best CPG arm and the best twin: "
+                   f"{'; '.join(cells)}.")  # fmt: skip
     twins = {v: found[v] for v in ("cmd_raw", "prior_raw") if found[v]}
     if twins and cpg:
         cpg_steps = [first_reached(by)[0] for by in cpg.values()]
@@ -274,24 +287,27 @@ def figure(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
 
 
 def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
-    """The README's table: every arm at 1M (IQM over seeds) and the references."""
-    step = 1_000_000
+    """The README's table: every arm at 1M, the two prior arms at 3M (IQM over seeds), and
+    the references."""
     lines = [
-        "| arm (at 1M steps, suite) | seeds | planar error (m/s) | yaw-rate error (rad/s) | "
+        "| arm (suite) | steps | seeds | planar error (m/s) | yaw-rate error (rad/s) | "
         "fallen | Sm of the forces |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    for v, name in ARMS.items():
+    rows = [(v, 1_000_000) for v in ARMS] + [(v, LONG_RUN) for v in ("prior_cpg", "prior_raw")]
+    for v, step in rows:
+        name = ARMS[v]
         records = at(found[v], step)
         if not records:
             continue
         lin, yaw, falls, sm = (iqm_ci(np.array([r[k] for r in records]))[0] for k in
                                (LIN, YAW, "fall_rate", "mean_smoothness_sm"))  # fmt: skip
-        lines.append(f"| {name} (`{v}`) | {len(records)} | {lin:.3f} | {yaw:.3f} | "
-                     f"{100 * falls:.0f} % | {sm:.4f} |")  # fmt: skip
+        lines.append(f"| {name} (`{v}`) | {step // 1_000_000}M | {len(records)} | {lin:.3f} | "
+                     f"{yaw:.3f} | {100 * falls:.0f} % | {sm:.4f} |")  # fmt: skip
     for name, ref in refs.items():
         falls, sm = 100 * ref["fall_rate"], ref["mean_smoothness_sm"]
-        lines.append(f"| {name} | | {ref[LIN]:.3f} | {ref[YAW]:.3f} | {falls:.0f} % | {sm:.4f} |")
+        lines.append(f"| {name} | | | {ref[LIN]:.3f} | {ref[YAW]:.3f} | {falls:.0f} % | "
+                     f"{sm:.4f} |")  # fmt: skip
     return "\n".join(lines)
 
 
