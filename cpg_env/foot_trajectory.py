@@ -202,7 +202,10 @@ class CommandPrior:
         """``v_i`` ``(..., legs, 2)`` of commands ``(..., 3)``."""
         x, y = self.reference_xy[:, 0], self.reference_xy[:, 1]
         vx, vy, wz = command[..., 0:1], command[..., 1:2], command[..., 2:3]
-        return np.stack([vx - wz * y, vy + wz * x], axis=-1)
+        out = np.empty((*command.shape[:-1], len(x), 2))
+        out[..., 0] = vx - wz * y
+        out[..., 1] = vy + wz * x
+        return out
 
     def half_steps(self, command: FloatArray) -> FloatArray:
         """The prior's half steps ``h_i`` ``(..., legs, 2)`` (trunk frame, m) of commands
@@ -233,21 +236,22 @@ def prior_inputs(
     phase_shifts: FloatArray,
     command: FloatArray,
     corrections: FloatArray | None,
+    half: FloatArray | None = None,
 ) -> FloatArray:
     """The CPG's inputs ``(N, 3n + m)``, laid out ``[omega | dp | R | offset]``, of the prior at
     commands ``(N, 3)``: ``omega`` of ``frequency + df``, the gait's ``phase_shifts`` ``(m,)``,
     ``mu = 1 + |h| / step_length`` and ``psi = atan2(h_y, h_x)`` of
     ``h = half_steps(command) + dh``; ``corrections``: clipped actions ``(N, 3n)``,
     ``[step_x | step_y | frequency]`` per leg in ``[-1, 1]``, or None (the joint-target twin:
-    the prior alone)."""
+    the prior alone); ``half``: ``prior.half_steps(command)`` if the caller has it already."""
     n = prior.reference_xy.shape[0]
     m = phase_shifts.shape[0]
-    h = prior.half_steps(command)
+    h = prior.half_steps(command) if half is None else half
     f = np.full((len(command), n), prior.frequency)
     if corrections is not None:
-        h = h + prior.correction_step * np.stack(
-            [corrections[:, :n], corrections[:, n : 2 * n]], -1
-        )
+        # corrections [step_x | step_y | ...] as (N, n, 2): a reshape, no copy
+        steps = corrections[:, : 2 * n].reshape(len(command), 2, n).transpose(0, 2, 1)
+        h = h + prior.correction_step * steps
         f = np.maximum(f + prior.correction_frequency * corrections[:, 2 * n :], 0.0)
     u = np.empty((len(command), 3 * n + m))
     u[:, :n] = TWO_PI * f

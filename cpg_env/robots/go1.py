@@ -326,14 +326,22 @@ def gravity_in_trunk(quat: FloatArray) -> FloatArray:
     """The unit gravity vector in the trunk frame, ``R^T (0, 0, -1)``, for ``(N, 4)`` unit
     quaternions ``(w, x, y, z)`` (the free joint's ``qpos[3:7]``)."""
     w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-    return np.stack([2.0 * (w * y - x * z), -2.0 * (y * z + w * x), 2.0 * (x * x + y * y) - 1.0], 1)
+    out = np.empty((len(quat), 3))  # filled column by column: half of np.stack's cost here
+    out[:, 0] = 2.0 * (w * y - x * z)
+    out[:, 1] = -2.0 * (y * z + w * x)
+    out[:, 2] = 2.0 * (x * x + y * y) - 1.0
+    return out
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     # np.cross moves axes about and costs 100 us on (1, 3) arrays; this is 10 us
     a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
     b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+    out = np.empty((len(a), 3))
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def to_trunk(quat: FloatArray, v: FloatArray) -> FloatArray:
