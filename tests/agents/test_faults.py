@@ -423,6 +423,7 @@ def trained_quick(tmp_path) -> Path:
     return run_dir
 
 
+@pytest.mark.slow  # builds a model and writes its run directory first
 def test_a_diverged_update_stops_the_run_and_keeps_the_last_good_model(trained_quick):
     import torch
 

@@ -106,6 +106,7 @@ def test_a_push_changes_the_robots_momentum_by_its_impulse(direction):
     assert len(pushed) >= 2 and np.all((gaps >= 2.0 - 1e-9) & (gaps <= 4.0 + 1e-9))
 
 
+@pytest.mark.slow  # whole episodes on three ids
 def test_pushes_are_seeded_and_act_alike_on_the_cpg_and_foot_space_ids():
     def push_steps(env_id: str, seed: int) -> list[tuple[int, tuple[float, ...]]]:
         env = perturbed(env_id, "push=5", **STILL)

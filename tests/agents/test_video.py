@@ -75,7 +75,10 @@ def test_auto_is_fast_on_software_gl_only():
         video.stride_for(50, 0.0)
 
 
-@pytest.mark.parametrize(("fps", "frames", "rate"), [(25.0, 8, 25.0), (12.5, 4, 12.5)])
+@pytest.mark.parametrize(
+    ("fps", "frames", "rate"),
+    [pytest.param(25.0, 8, 25.0, marks=pytest.mark.slow), (12.5, 4, 12.5)],  # one quick
+)
 def test_the_mp4_says_its_true_frame_rate(tmp_path, fps, frames, rate):
     imageio = pytest.importorskip("imageio.v2")
     from agents.open_loop import open_loop_agent

@@ -91,6 +91,7 @@ def test_final_policy_table_gives_the_hand_computed_means_ratios_and_flips(tmp_p
     assert "at equal or higher return: **missed** (2000.0 vs 4000.0)" in summary["targets"][0]
 
 
+@pytest.mark.slow  # evaluates runs and draws a figure
 def test_spectrum_figure_names_the_runs_it_lacks(tmp_path):
     import subprocess
 

@@ -642,6 +642,7 @@ def test_bad_batch_setter_input_raises_and_keeps_state():
     np.testing.assert_array_equal(batch.R, 1.0)
 
 
+@pytest.mark.slow  # a fresh interpreter importing torch: seconds
 def test_torch_is_imported_by_batches_only():
     """The single CPG and the module are pure NumPy; only a batch reaches for torch."""
     script = (
