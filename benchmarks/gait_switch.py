@@ -33,7 +33,7 @@ import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids
 from agents.open_loop import open_loop_agent
-from cpg_env.cpg import phase_shifts_for
+from cpg_env.cpg import phase_shifts_for, phases_for_shifts
 from cpg_env.foot_space import GAITS as FOOT_GAITS
 from cpg_env.foot_space import LEG_COUPLING
 from cpg_env.robots import go1
@@ -64,14 +64,19 @@ def _switch(env: gym.Env, env_id: str, gait: str, how: str) -> None:
     layer = _layer(env)
     phases, shifts = _pattern(env_id, gait)
     if env_id.endswith("Foot-v0"):
-        layer.set_gait(gait)
+        layer.set_gait(gait)  # each lag's target within pi of the last (the legs' tree)
     else:
         layer.set_phase_shift(shifts)
-    if how == "reset":  # the phases jump to the pattern; the first oscillator keeps its own
+    if how == "reset":  # the phases jump to the targets' lags; the first oscillator keeps its own
         arrays = layer.cpg.state_arrays()
         n = layer.cpg.n
         phi = arrays["zu"][:n, 0]
-        arrays["zu"][:n, 0] = phases + (phi[0] - phases[0])
+        if env_id.endswith("Foot-v0"):
+            target = layer.u0[layer.cpg.input_slices["dp"]]
+            arrays["zu"][:n, 0] = phases_for_shifts(target, [list(p) for p in LEG_COUPLING],
+                                                    phi[0])  # fmt: skip
+        else:
+            arrays["zu"][:n, 0] = phases + (phi[0] - phases[0])
         layer.cpg.load_state_arrays(arrays)
 
 

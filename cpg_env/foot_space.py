@@ -24,7 +24,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from numpy.typing import ArrayLike, NDArray
 
 from cpg_env.action_map import SERVO, ActionBlock, action_for, actuator_kinds
-from cpg_env.cpg import CPG, phase_shifts_for
+from cpg_env.cpg import CPG, nearest_shifts, phase_shifts_for, phases_for_shifts
 from cpg_env.foot_trajectory import (
     COMMAND_PRIOR,
     DUTY_FACTOR,
@@ -499,7 +499,13 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             return np.asarray(self._init_phase)
         if self.gait is None:
             return rng.uniform(0.0, 2.0 * np.pi, n)
-        return np.asarray(GAITS[self.gait]) + rng.uniform(0.0, 2.0 * np.pi)
+        pattern = np.asarray(GAITS[self.gait])
+        shifts = self.u0[self.cpg.input_slices["dp"]]
+        if not np.array_equal(shifts, phase_shifts_for(pattern, [list(p) for p in LEG_COUPLING])):
+            # a switched gait's shifts (within pi of the last ones): start the legs at lags
+            # equal to them, so that the coupling starts at rest
+            pattern = phases_for_shifts(shifts, [list(p) for p in LEG_COUPLING], pattern[0])
+        return pattern + rng.uniform(0.0, 2.0 * np.pi)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The CPG's state and inputs (cpg_env.state: exact resume)."""
@@ -516,7 +522,9 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         ``coupling_rate`` times the eigenvalues of the legs' tree (``B^T B``: 0.59, 2 and
         3.41), so at the default 5/s the slowest mode has a time constant of 0.34 s, 95 % of
         the way in about 1 s (docs/cpg.md, Phases). Amplitudes, frequencies and step
-        directions are left as they are; resets draw the new pattern's phases. ``gait=None``
+        directions are left as they are; resets draw the new pattern's phases. Each new shift
+        is taken modulo 2 pi nearest to the current one (:func:`cpg_env.cpg.nearest_shifts`),
+        so that no leg turns a whole extra cycle to get there. ``gait=None``
         layers learn their phase shifts and have no pattern to switch (a ValueError names the
         choices). The switch is not part of the constructor's settings: a pickled copy, and an
         exact resume, start from the constructor's gait.
@@ -535,8 +543,9 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             )
         if not isinstance(gait, str) or gait not in GAITS:
             raise ValueError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")
-        dp = phase_shifts_for(GAITS[gait], [list(p) for p in LEG_COUPLING])
         where = self.cpg.input_slices["dp"]
+        dp = nearest_shifts(phase_shifts_for(GAITS[gait], [list(p) for p in LEG_COUPLING]),
+                            self.u0[where])  # fmt: skip
         self.u0[where] = dp
         self.u_reset[where] = dp
         if self.prior is not None:

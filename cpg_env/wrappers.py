@@ -300,8 +300,10 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         """New fixed phase shifts (rad, one per coupled pair, or one for all) from the next
         step on: a gait switched at run time. The coupling carries the phases there smoothly,
         with no jump in any output: the lags converge at ``mu`` times the eigenvalues of the
-        coupling graph's ``B^T B`` (docs/cpg.md, Phases). Learned phase shifts (an action
-        block) are the policy's and are refused. The new value is not part of the
+        coupling graph's ``B^T B`` (docs/cpg.md, Phases). The values are taken as given: on a
+        coupling with cycles (the Go1's ring) shifts must sum to zero around each cycle, so
+        they are not moved by 2 pi one by one. Learned phase shifts (an action block) are the
+        policy's and are refused. The new value is not part of the
         constructor's settings (a pickled copy, and an exact resume, start from those).
 
         Example:

@@ -16,7 +16,23 @@ batch (:mod:`cpg_env.cpg.batch`) and its torch or NumPy kernels (:mod:`cpg_env.c
 """
 
 from cpg_env.cpg.batch import BatchCPG
-from cpg_env.cpg.coupling import Coupling, chain_pairs, incidence_matrix, phase_shifts_for
+from cpg_env.cpg.coupling import (
+    Coupling,
+    chain_pairs,
+    incidence_matrix,
+    nearest_shifts,
+    phase_shifts_for,
+    phases_for_shifts,
+)
 from cpg_env.cpg.single import CPG
 
-__all__ = ["CPG", "BatchCPG", "Coupling", "chain_pairs", "incidence_matrix", "phase_shifts_for"]
+__all__ = [
+    "CPG",
+    "BatchCPG",
+    "Coupling",
+    "chain_pairs",
+    "incidence_matrix",
+    "nearest_shifts",
+    "phase_shifts_for",
+    "phases_for_shifts",
+]

@@ -10,7 +10,15 @@ from typing import TypeAlias
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Coupling", "chain_pairs", "coupling_pairs", "incidence_matrix", "phase_shifts_for"]
+__all__ = [
+    "Coupling",
+    "chain_pairs",
+    "coupling_pairs",
+    "incidence_matrix",
+    "nearest_shifts",
+    "phase_shifts_for",
+    "phases_for_shifts",
+]
 
 FloatArray: TypeAlias = NDArray[np.float64]
 # "chain", or the coupled pairs (i, j), each with its own phase shift phi_i - phi_j.
@@ -81,3 +89,42 @@ def coupling_pairs(n: int, coupling: Coupling) -> list[tuple[int, int]]:
             raise ValueError(f"coupling pair {pair!r} appears twice")
         pairs.append((i, j))
     return pairs
+
+
+def nearest_shifts(shifts: ArrayLike, current: ArrayLike) -> FloatArray:
+    """``shifts`` (rad) each moved by a multiple of 2 pi to lie within pi of ``current``: the
+    same phase pattern, which a CPG whose lags sit at ``current`` reaches without turning any
+    oscillator a whole extra cycle (its coupling is linear in the lags, not periodic). For a
+    tree coupling only: on a graph with cycles, moving shifts one by one can break their sum
+    of zero around a cycle.
+
+    Example:
+        >>> nearest_shifts([np.pi, -np.pi / 2], [-np.pi + 0.1, 3 * np.pi]).round(4).tolist()
+        [-3.1416, 10.9956]
+    """
+    target = np.asarray(shifts, dtype=float)
+    now = np.asarray(current, dtype=float)
+    return now + (target - now + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def phases_for_shifts(shifts: ArrayLike, coupling: Coupling, first: float = 0.0) -> FloatArray:
+    """Phases whose lags ``phi_i - phi_j`` on a tree ``coupling`` are ``shifts``, channel 0 at
+    ``first``: :func:`phase_shifts_for`'s inverse, up to a common phase.
+
+    Example:
+        >>> phases_for_shifts(phase_shifts_for([0.0, 1.0, 3.0]), "chain").tolist()
+        [0.0, 1.0, 3.0]
+    """
+    lags = np.asarray(shifts, dtype=float)
+    pairs = coupling_pairs(len(lags) + 1, coupling)
+    phases = np.full(len(lags) + 1, np.nan)
+    phases[0] = first
+    for _ in range(len(phases)):
+        for (i, j), lag in zip(pairs, lags, strict=True):
+            if np.isnan(phases[j]) and not np.isnan(phases[i]):
+                phases[j] = phases[i] - lag
+            elif np.isnan(phases[i]) and not np.isnan(phases[j]):
+                phases[i] = phases[j] + lag
+    if np.isnan(phases).any():
+        raise ValueError(f"coupling must connect every channel (a tree), got {pairs}")
+    return phases

@@ -62,7 +62,8 @@ def test_end_cycles_the_gait_presets_into_the_cpgs_targets(env_id):
         else:
             u0 = env.get_wrapper_attr("action_map").u0
             shifts = cpg_env.robots.robot_for(env_id).gait_phase_shifts(expected)
-            np.testing.assert_array_equal(u0[dp], shifts)
+            # the same pattern, each shift within pi of the one before (nearest_shifts)
+            np.testing.assert_allclose(np.angle(np.exp(1j * (u0[dp] - shifts))), 0, atol=1e-12)
 
 
 def test_keys_say_once_what_they_cannot_change(capsys):

@@ -40,14 +40,19 @@ def test_a_switch_changes_the_targets_the_env_steps_toward_and_the_reset_pattern
     wrapper = env
     while not hasattr(wrapper, "set_gait"):
         wrapper = wrapper.env
-    wrapper.set_gait("bound")
     dp = wrapper.cpg.input_slices["dp"]
     bound = phase_shifts_for(np.array([0.0, 0.0, np.pi, np.pi]), [[0, 1], [0, 2], [1, 3]])
-    np.testing.assert_allclose(wrapper.u0[dp], bound)
-    np.testing.assert_allclose(wrapper.u_reset[dp], bound)
+    before = wrapper.u0[dp].copy()
+    wrapper.set_gait("bound")
+    np.testing.assert_allclose(np.angle(np.exp(1j * (wrapper.u0[dp] - bound))), 0, atol=1e-12)
+    np.testing.assert_array_equal(wrapper.u_reset[dp], wrapper.u0[dp])
+    assert np.all(np.abs(wrapper.u0[dp] - before) <= np.pi + 1e-12)  # no whole extra cycle
     phase = wrapper.draw_phase(np.random.default_rng(0))
     np.testing.assert_allclose(np.angle(np.exp(1j * (phase - phase[0]))), [0, 0, np.pi, np.pi],
                                atol=1e-12)  # fmt: skip
+    # a reset starts the legs at lags equal to the shifts themselves: the coupling at rest
+    lags = np.array([phase[i] - phase[j] for i, j in wrapper.cpg.pairs])
+    np.testing.assert_allclose(lags, wrapper.u0[dp], atol=1e-12)
     assert layer is env.unwrapped
 
 
