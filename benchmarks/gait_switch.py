@@ -192,8 +192,10 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(table(results))
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "gait_switch.json").write_text(json.dumps(results, indent=1) + "\n")
     figure(results, args.out / "gait_switch.png")
+    for r in results:  # the JSON keeps the figure's traces (to 0.1 mrad), not every case's
+        r["trace"] = np.round(r["trace"], 4).tolist() if r["to"] == "pace" else None
+    (args.out / "gait_switch.json").write_text(json.dumps(results) + "\n")
     return 0
 
 
