@@ -54,16 +54,6 @@ HEADLESS = (
 )
 
 
-def _layer(env: Any) -> Any:
-    import gymnasium as gym
-
-    while isinstance(env, gym.Wrapper):
-        if hasattr(env, "cpg"):
-            return env
-        env = env.env
-    return None
-
-
 class Keyboard:
     """What the keys change: the live command of a commanded robot (within its task's
     ranges) and, on a foot-space CPG around the command prior, the prior's frequency.
@@ -73,7 +63,9 @@ class Keyboard:
     """
 
     def __init__(self, env: Any, command: Any = None) -> None:
-        self.robot, self.layer = env.unwrapped, _layer(env)
+        from cpg_env.contract import layer_of
+
+        self.robot, self.layer = env.unwrapped, layer_of(env)
         settings = getattr(self.robot, "task_settings", None)
         self.commanded = hasattr(self.robot, "hold_command") and settings is not None
         self.low = np.asarray(getattr(settings, "command_low", np.zeros(3)), dtype=float)

@@ -33,6 +33,7 @@ import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids
 from agents.open_loop import open_loop_agent
+from cpg_env.contract import layer_of
 from cpg_env.cpg import phase_shifts_for, phases_for_shifts
 from cpg_env.foot_space import GAITS as FOOT_GAITS
 from cpg_env.foot_space import LEG_COUPLING
@@ -44,14 +45,6 @@ LOCKED_RAD = 0.1  # a lag this close to the new pattern counts as switched
 SECONDS = 2.0  # of steady trot before the switch; twice as long after it
 
 
-def _layer(env: gym.Env) -> Any:
-    while isinstance(env, gym.Wrapper):
-        if hasattr(env, "cpg"):
-            return env
-        env = env.env
-    raise ValueError("no CPG layer")
-
-
 def _pattern(env_id: str, gait: str) -> tuple[np.ndarray, np.ndarray]:
     """The oscillators' phases of ``gait`` and the phase shifts on the layer's coupling."""
     if env_id.endswith("Foot-v0"):
@@ -61,7 +54,7 @@ def _pattern(env_id: str, gait: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _switch(env: gym.Env, env_id: str, gait: str, how: str) -> None:
-    layer = _layer(env)
+    layer = layer_of(env)
     phases, shifts = _pattern(env_id, gait)
     if env_id.endswith("Foot-v0"):
         layer.set_gait(gait)  # each lag's target within pi of the last (the legs' tree)
@@ -97,7 +90,7 @@ def _lags_error(layer: Any, shifts: np.ndarray) -> float:
 def run_case(env_id: str, gait: str, how: str, seconds: float) -> dict[str, Any]:
     agent = open_loop_agent(env_id)
     env = gym.make(env_id, max_episode_steps=100_000, **agent.env_kwargs)
-    layer, robot = _layer(env), cast(Any, env.unwrapped)  # a MujocoEnv
+    layer, robot = layer_of(env), cast(Any, env.unwrapped)  # a MujocoEnv
     obs, _ = env.reset(seed=0)
     steps = round(seconds / robot.dt)
     physics_dt = float(robot.model.opt.timestep)

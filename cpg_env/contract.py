@@ -27,7 +27,7 @@ from cpg_env.foot_space import GAITS, FootSpaceCPG
 from cpg_env.robots import robot_for
 from cpg_env.wrappers import CPGAction
 
-__all__ = ["deploy_contract", "model_files"]
+__all__ = ["deploy_contract", "layer_of", "model_files"]
 
 # What each observation block of the registered robots holds (name: unit and meaning).
 BLOCK_UNITS = {
@@ -305,7 +305,9 @@ def _foot_layer(layer: FootSpaceCPG) -> dict[str, Any]:
     return out
 
 
-def _layer_of(env: gym.Env) -> gym.Env | None:
+def layer_of(env: gym.Env) -> Any:
+    """The CPG layer of a made env (its :class:`~cpg_env.CPGAction` or
+    :class:`~cpg_env.foot_space.FootSpaceCPG`), or None for a raw twin."""
     while isinstance(env, gym.Wrapper):
         if isinstance(env, (CPGAction, FootSpaceCPG)):
             return env
@@ -326,7 +328,7 @@ def deploy_contract(env: gym.Env) -> dict[str, Any]:
         ['amplitude', 'amplitude_rate', 'sin_phase', 'cos_phase']
     """
     robot = env.unwrapped
-    layer = _layer_of(env)
+    layer = layer_of(env)
     space: Any = env.action_space  # a Box: every registered id's
     n_actions = int(np.prod(space.shape))
     if isinstance(layer, CPGAction):

@@ -173,7 +173,6 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         #: the actuator of each leg joint, in leg order
         self.servos = self._leg_servos(robot.model)
         nominal = self._nominal_xy(nominal_xy)
-        self._half_cache: tuple[CommandPrior, FloatArray, FloatArray] | None = None
         #: the command prior (None: the policy sets the CPG's inputs itself)
         self.prior = self._build_prior(
             robot, command_prior, joint_residual, nominal, amplitude, frequency, step_direction
@@ -312,24 +311,8 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         assert self.prior is not None
         corrections = None if self.residual_scale is not None else actions
         return prior_inputs(
-            self.prior, self.trajectory.step_length, self._prior_dp, command, corrections,
-            self._half_steps(command),
-        )  # fmt: skip
-
-    def _half_steps(self, command: FloatArray) -> FloatArray:
-        """The prior's half steps of ``command``, kept while the command and the prior stay
-        the same (commands change every few seconds; the steps are read, never written)."""
-        prior = self.prior
-        assert prior is not None
-        cached = self._half_cache
-        if (
-            cached is not None and cached[0] is prior and cached[1].shape == command.shape
-            and np.array_equal(cached[1], command)
-        ):  # fmt: skip
-            return cached[2]
-        half = prior.half_steps(command)
-        self._half_cache = (prior, command.copy(), half)
-        return half
+            self.prior, self.trajectory.step_length, self._prior_dp, command, corrections
+        )
 
     def reset_inputs(self, command: FloatArray) -> FloatArray:
         """The CPG's inputs at a reset ``(N, 3n + m)``: zero steps (``mu = 1``) in the prior's

@@ -236,17 +236,16 @@ def prior_inputs(
     phase_shifts: FloatArray,
     command: FloatArray,
     corrections: FloatArray | None,
-    half: FloatArray | None = None,
 ) -> FloatArray:
     """The CPG's inputs ``(N, 3n + m)``, laid out ``[omega | dp | R | offset]``, of the prior at
     commands ``(N, 3)``: ``omega`` of ``frequency + df``, the gait's ``phase_shifts`` ``(m,)``,
     ``mu = 1 + |h| / step_length`` and ``psi = atan2(h_y, h_x)`` of
     ``h = half_steps(command) + dh``; ``corrections``: clipped actions ``(N, 3n)``,
     ``[step_x | step_y | frequency]`` per leg in ``[-1, 1]``, or None (the joint-target twin:
-    the prior alone); ``half``: ``prior.half_steps(command)`` if the caller has it already."""
+    the prior alone)."""
     n = prior.reference_xy.shape[0]
     m = phase_shifts.shape[0]
-    h = prior.half_steps(command) if half is None else half
+    h = prior.half_steps(command)
     f = np.full((len(command), n), prior.frequency)
     if corrections is not None:
         # corrections [step_x | step_y | ...] as (N, n, 2): a reshape, no copy
