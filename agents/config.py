@@ -1,7 +1,9 @@
 """Experiment configs: the defaults (in one place), loading YAML, overrides and validation.
 
 A config is a nested dict whose keys match the Python names they set: top-level keys are this
-module's, ``ppo`` keys are Stable-Baselines3 ``PPO`` arguments, ``rllib`` keys RLlib
+module's, ``ppo`` keys are Stable-Baselines3 ``PPO`` arguments (and ``sac``, ``td3``, ``tqc``,
+``crossq``, ``recurrent_ppo`` those of the algorithm ``algo`` picks: agents.sb3.algorithms),
+``rllib`` keys RLlib
 ``PPOConfig`` settings (``backend: rllib``), ``env_kwargs`` go to ``gymnasium.make``. Every
 problem raises :class:`ConfigError` with one readable line.
 """
@@ -9,9 +11,6 @@ problem raises :class:`ConfigError` with one readable line.
 from __future__ import annotations
 
 import copy
-import functools
-import inspect
-import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ import gymnasium as gym
 import yaml
 
 from agents.errors import ConfigError, as_number
+from agents.sb3.algorithms import ACTIVATIONS, ALGOS, algo_parameters, check_ranges
 
 __all__ = [
     "ConfigError",
@@ -48,7 +48,18 @@ def default_config() -> dict[str, Any]:
         # 0 is torch's own default, one per core
         "torch_threads": 1,
         "backend": "sb3",  # sb3 (Stable-Baselines3) | rllib (Ray RLlib)
+        # the SB3 algorithm: ppo | sac | td3 | tqc | crossq | recurrent_ppo; its arguments go
+        # in the section of its name, by their SB3 names
+        "algo": "ppo",
         "ppo": {},  # any PPO argument by its SB3 name, e.g. learning_rate, n_steps
+        "sac": {},
+        "td3": {},
+        "tqc": {},
+        "crossq": {},
+        "recurrent_ppo": {},
+        # off-policy algorithms: the replay buffer goes into every snapshot (so that a resume
+        # is exact); false keeps snapshots small, and a resumed run refills its buffer first
+        "buffer_in_snapshots": True,
         # Exploration noise on a schedule instead of learned (SB3): {start, end, steps}, the
         # policy's log std going linearly from start to end over the first `steps` env steps.
         "log_std_schedule": {},
@@ -65,23 +76,10 @@ EVAL_SEED = 10_000
 MAX_ENVS = 4096  # a bound on n_envs: a Go1 env holds about 1 MB, and each needs its own state
 MAX_SEED = 2**32 - 1
 
-# PPO arguments a config may set (everything but what train.py wires itself). Read from the
-# signature on first use, so that a config without a ``ppo`` section, and every error found
+# The algorithms' sections (agents.sb3.algorithms): their keys are read from the classes'
+# signatures on first use, so that a config without such a section, and every error found
 # before it, answers without importing Stable-Baselines3 and torch (seconds).
-_WIRED = {"self", "policy", "env", "tensorboard_log", "seed", "device", "verbose"}
-ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
-
-
-@functools.cache
-def ppo_parameters() -> dict[str, inspect.Parameter]:
-    """The ``PPO.__init__`` parameters a config's ``ppo`` section may set, by name."""
-    from stable_baselines3 import PPO
-
-    return {
-        name: p
-        for name, p in inspect.signature(PPO.__init__).parameters.items()
-        if name not in _WIRED and not name.startswith("_")
-    }
+ALGO_SECTIONS = tuple(ALGOS)
 
 
 def section_keys(section: str) -> tuple[str, ...] | None:
@@ -99,6 +97,7 @@ CHOICES = {
     "backend": ("sb3", "rllib"),
     "vec_env": ("dummy", "subproc", "batched"),
     "device": ("cpu", "cuda", "auto"),
+    "algo": tuple(ALGOS),
 }
 
 
@@ -275,8 +274,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     # Last: these sections are checked against the trainers' own signatures, which imports
     # Stable-Baselines3 (and torch) or Ray, seconds on a busy machine; every other mistake
     # answers before that.
-    _check_ppo(config["ppo"])
-    _check_ppo_ranges(config)
+    _check_algo_sections(config)
     _check_rllib(config)
     return config
 
@@ -295,78 +293,81 @@ def _check_types(config: dict[str, Any]) -> None:
             raise ConfigError(f"{key} must be a mapping, got {value!r}")
 
 
-def _check_ppo(ppo: dict[str, Any]) -> None:
-    if not ppo:
-        return
-    parameters = ppo_parameters()
-    for key, value in ppo.items():
-        if key not in parameters:
+def _check_algo_sections(config: dict[str, Any]) -> None:
+    """The chosen algorithm's section against its class's signature and ranges; any other
+    algorithm's section must be empty (its settings would be ignored)."""
+    algo = config["algo"]
+    for name in ALGO_SECTIONS:
+        if name != algo and config[name]:
             raise ConfigError(
-                f"unknown config key 'ppo.{key}'; valid keys: {', '.join(parameters)}"
+                f"the config has a {name} section but algo {algo}: {name} settings would be "
+                f"ignored; put them in a {algo} section (SB3's names for {ALGOS[algo].cls}) "
+                f"or set algo: {name}"
+            )
+    if config["backend"] == "rllib" and algo != "ppo":
+        raise ConfigError(f"backend rllib trains PPO only, got algo {algo!r}; use backend sb3")
+    _check_section(algo, config[algo])
+    if ALGOS[algo].on_policy:
+        _check_rollout_sizes(algo, config)
+
+
+def _check_section(name: str, section: dict[str, Any]) -> None:
+    if not section:
+        return
+    try:
+        parameters = algo_parameters(name)
+    except ImportError as err:
+        raise ConfigError(
+            f"algo {name} needs {ALGOS[name].module} ({err.name or err}); install cpg-env's "
+            f"'{ALGOS[name].extra}' extra"
+        ) from None
+    for key, value in section.items():
+        if key not in parameters:
+            others = [n for n in ALGO_SECTIONS if n != name and key in _known_keys(n)]
+            hint = f" ({key} is a setting of {', '.join(others)})" if others else ""
+            raise ConfigError(
+                f"unknown config key '{name}.{key}'{hint}; valid keys: {', '.join(parameters)}"
             )
         default = parameters[key].default
+        if key == "train_freq" and isinstance(value, list):
+            continue  # [n, step|episode]: checked with the ranges
         if isinstance(default, (int, float)) and not isinstance(default, bool):
-            ppo[key] = _number(f"ppo.{key}", value, type(default))
-    policy_kwargs = ppo.get("policy_kwargs") or {}
+            section[key] = _number(f"{name}.{key}", value, type(default))
+    policy_kwargs = section.get("policy_kwargs") or {}
     if not isinstance(policy_kwargs, dict):
-        raise ConfigError(f"ppo.policy_kwargs must be a mapping, got {policy_kwargs!r}")
+        raise ConfigError(f"{name}.policy_kwargs must be a mapping, got {policy_kwargs!r}")
     activation = policy_kwargs.get("activation_fn")
     if activation is not None and activation not in ACTIVATIONS:
         raise ConfigError(
-            f"ppo.policy_kwargs.activation_fn must be one of {', '.join(ACTIVATIONS)}, "
+            f"{name}.policy_kwargs.activation_fn must be one of {', '.join(ACTIVATIONS)}, "
             f"got {activation!r}"
         )
+    problem = check_ranges(name, section)
+    if problem:
+        raise ConfigError(problem)
 
 
-# Ranges of PPO's numbers (SB3 checks few of them, and a wrong one trains into NaN): key ->
-# (lowest, lowest allowed, highest, highest allowed).
-PPO_RANGES: dict[str, tuple[float, bool, float, bool]] = {
-    "learning_rate": (0.0, False, math.inf, False),
-    "gamma": (0.0, False, 1.0, True),
-    "gae_lambda": (0.0, True, 1.0, True),
-    "n_steps": (1, True, math.inf, False),
-    "batch_size": (1, True, math.inf, False),
-    "n_epochs": (1, True, math.inf, False),
-    "clip_range": (0.0, False, math.inf, False),
-    "clip_range_vf": (0.0, False, math.inf, False),
-    "ent_coef": (0.0, True, math.inf, False),
-    "vf_coef": (0.0, True, math.inf, False),
-    "max_grad_norm": (0.0, False, math.inf, False),
-    "target_kl": (0.0, False, math.inf, False),
-}
+def _known_keys(name: str) -> dict[str, Any]:
+    try:
+        return algo_parameters(name)
+    except ImportError:
+        return {}
 
 
-def _range_text(low: float, low_in: bool, high: float, high_in: bool) -> str:
-    if high == math.inf:
-        return f"{'>=' if low_in else '>'} {low:g} and finite"
-    return f"in {'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
-
-
-def _check_ppo_ranges(config: dict[str, Any]) -> None:
-    """Each PPO number within its range (:data:`PPO_RANGES`), and SB3's own requirements on
-    the rollout and minibatch sizes, before anything is built."""
-    ppo = config["ppo"]
-    for key, (low, low_in, high, high_in) in PPO_RANGES.items():
-        value = ppo.get(key)
-        if value is None:
-            continue  # unset, or None where SB3 takes it as off (clip_range_vf, target_kl)
-        number = _number(f"ppo.{key}", value, type(value) if isinstance(value, int) else float)
-        above = number >= low if low_in else number > low
-        below = number <= high if high_in else number < high
-        if not (above and below and math.isfinite(number)):
+def _check_rollout_sizes(name: str, config: dict[str, Any]) -> None:
+    """SB3's own requirements on PPO's rollout and minibatch sizes, before anything is built."""
+    section = config[name]
+    n_steps = section.get("n_steps", 2048 if name == "ppo" else 128)
+    if section.get("normalize_advantage", True):
+        if section.get("batch_size", 2) < 2:
             raise ConfigError(
-                f"ppo.{key} must be {_range_text(low, low_in, high, high_in)}, got {value!r}"
+                f"{name}.batch_size must be >= 2 with advantage normalisation (SB3), got "
+                f"{section['batch_size']}"
             )
-    if ppo.get("normalize_advantage", True):
-        if ppo.get("batch_size", 2) < 2:
+        if n_steps * config["n_envs"] < 2:
             raise ConfigError(
-                f"ppo.batch_size must be >= 2 with advantage normalisation (SB3), got "
-                f"{ppo['batch_size']}"
-            )
-        if ppo.get("n_steps", 2048) * config["n_envs"] < 2:
-            raise ConfigError(
-                f"ppo.n_steps x n_envs must be > 1 with advantage normalisation (SB3), got "
-                f"{ppo.get('n_steps', 2048)} x {config['n_envs']}"
+                f"{name}.n_steps x n_envs must be > 1 with advantage normalisation (SB3), got "
+                f"{n_steps} x {config['n_envs']}"
             )
 
 
@@ -395,8 +396,14 @@ def _check_log_std_schedule(config: dict[str, Any]) -> None:
     schedule["steps"] = _number("log_std_schedule.steps", schedule["steps"], int)
     if schedule["steps"] < 1:
         raise ConfigError(f"log_std_schedule.steps must be >= 1, got {schedule['steps']}")
-    if config["ppo"].get("use_sde"):
-        raise ConfigError("log_std_schedule does not apply with ppo.use_sde: true (gSDE)")
+    algo = config["algo"]
+    if not ALGOS[algo].on_policy:
+        raise ConfigError(
+            f"log_std_schedule sets a Gaussian policy's fixed log std (PPO, RecurrentPPO); "
+            f"algo {algo} learns its noise (or adds action_noise), so remove it"
+        )
+    if config[algo].get("use_sde"):
+        raise ConfigError(f"log_std_schedule does not apply with {algo}.use_sde: true (gSDE)")
     if config["backend"] != "sb3":
         raise ConfigError(f"log_std_schedule needs backend sb3, got {config['backend']!r}")
 

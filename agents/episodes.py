@@ -22,7 +22,7 @@ from agents.commands import CommandSequence, SuiteEntry
 from agents.config import EVAL_SEED, registry_id
 from agents.errors import ConfigError
 from agents.plots import plot_episode
-from agents.protocols import Policy
+from agents.protocols import Policy, start_episode
 from agents.video import (
     DEFAULT_VIDEO_FPS,
     EpisodeLines,
@@ -105,6 +105,7 @@ def run_episode(
         options = {**(options or {}), "command": commands.commands[0]}
         offset = command_offset(robot)
     obs, info = env.reset(seed=seed, options=options)
+    start_episode(agent)
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
     commanded = "command" in info  # a velocity-command task: it walks any way in the plane

@@ -32,6 +32,7 @@ import numpy as np
 
 from agents.arguments import add_policy_arguments, check_policy_arguments, integer_at_least
 from agents.errors import ConfigError
+from agents.protocols import start_episode
 
 __all__ = ["KEYS", "Keyboard", "main"]
 
@@ -260,6 +261,7 @@ def play(agent: Any, command: Any, seed: int, seconds: float | None, ui: bool = 
     keyboard = Keyboard(env, command)
     robot: Any = env.unwrapped  # a MujocoEnv
     obs, _ = env.reset(seed=seed, options=keyboard.reset_options())
+    start_episode(agent)
     dt = float(robot.dt)
     try:
         viewer = mujoco.viewer.launch_passive(
@@ -286,6 +288,7 @@ def play(agent: Any, command: Any, seed: int, seconds: float | None, ui: bool = 
                 if terminated or truncated:
                     episode += 1
                     obs, _ = env.reset(seed=seed + episode, options=keyboard.reset_options())
+                    start_episode(agent)
             sim_t += dt
             velocity += smooth * (measured(robot, obs) - velocity)
             labels, values = status(robot, keyboard, velocity, sim_t)

@@ -10,7 +10,7 @@ from typing import Any, NotRequired, Protocol, TypedDict
 
 import numpy as np
 
-__all__ = ["Policy", "RunSummary"]
+__all__ = ["Policy", "RunSummary", "start_episode"]
 
 
 class Policy(Protocol):
@@ -22,6 +22,14 @@ class Policy(Protocol):
     env_kwargs: dict[str, Any]
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray: ...
+
+
+def start_episode(agent: Any) -> None:
+    """Tell ``agent`` that a new episode begins, if it keeps a state across steps (a recurrent
+    policy's ``reset``); every episode loop calls this after ``env.reset``."""
+    reset = getattr(agent, "reset", None)
+    if callable(reset):
+        reset()
 
 
 class RunSummary(TypedDict):

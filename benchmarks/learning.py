@@ -110,10 +110,7 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
         else:
             config["total_timesteps"] = checkpoint
             summary = backend_of(config).start(config, run_dir, RunOptions(progress_bar=False))
-        if (
-            summary["timesteps"]
-            > checkpoint + config["ppo"].get("n_steps", 2048) * config["n_envs"]
-        ):
+        if summary["timesteps"] > checkpoint + summary["rollout_steps"]:
             print(f"{robot} {variant} s{seed}: run is past {checkpoint}; skipped", flush=True)
             continue
         wall += summary["wall_time_s"]

@@ -129,11 +129,14 @@ LEARNING_KEYS = ("env_id", "env_kwargs", "n_envs", "normalize", "normalize_kwarg
 
 
 def config_sha(config: dict[str, Any]) -> str:
-    """A short hash of what a run learns from (:data:`LEARNING_KEYS`, and the RLlib settings
-    when the backend is not SB3)."""
+    """A short hash of what a run learns from (:data:`LEARNING_KEYS`, the RLlib settings when
+    the backend is not SB3, the algorithm and its section when it is not PPO)."""
     keep = {k: config[k] for k in LEARNING_KEYS}
     if config.get("log_std_schedule"):  # keys added since, hashed only when set
         keep["log_std_schedule"] = config["log_std_schedule"]
+    algo = config.get("algo", "ppo")
+    if algo != "ppo":
+        keep.update(algo=algo, algo_settings=config[algo])
     if config.get("backend", "sb3") != "sb3":
         keep.update(backend=config["backend"], rllib=config.get("rllib"))
     return hashlib.sha1(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:10]

@@ -130,6 +130,14 @@ ant:
   raw_gsde: {arm: raw, set: [ppo.learning_rate=1.0e-4, ppo.use_sde=true, ppo.sde_sample_freq=4, ppo.policy_kwargs.log_std_init=-2]}
   # The raw arm's partner trial of cpg_stiff: a smaller initial noise.
   raw_logstd_m2: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
+  # Other algorithms (train.py's algo: key), each arm's config in configs/ant_<arm>_<algo>.yaml:
+  # CrossQ and SAC on both arms, TD3 and TQC on the CPG arm, at their published settings.
+  cpg_crossq: {arm: cpg, config: ant_cpg_crossq}
+  raw_crossq: {arm: raw, config: ant_raw_crossq}
+  cpg_sac: {arm: cpg, config: ant_cpg_sac}
+  raw_sac: {arm: raw, config: ant_raw_sac}
+  cpg_td3: {arm: cpg, config: ant_cpg_td3}
+  cpg_tqc: {arm: cpg, config: ant_cpg_tqc}
 
 go1:
   # First trials, one per arm, 200k on seed 100 against the configs as first written. The CPG

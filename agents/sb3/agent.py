@@ -1,5 +1,5 @@
 """A trained SB3 agent loaded back from its run directory with its frozen normalisation
-statistics: PPO rebuilt from the config, the weights loaded from the snapshot
+statistics: the model (PPO, SAC, ...) rebuilt from the config, the weights loaded from the snapshot
 (agents.sb3.checkpoint); nothing unpickled unless trusted."""
 
 from __future__ import annotations
@@ -9,12 +9,14 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.errors import ConfigError, SnapshotError
 from agents.rundir import find_snapshot, load_run_config
 from agents.sb3 import checkpoint
+from agents.sb3.algorithms import algo_of
 from agents.sb3.envs import frozen_normalizer, gym_id, spaces_env
 from agents.sb3.model import make_model
 
@@ -24,11 +26,13 @@ __all__ = ["Agent", "load_agent", "load_pickled_agent"]
 class Agent:
     """A trained policy with its frozen observation normalisation: ``act(obs) -> action``.
 
+    A recurrent policy (``algo: recurrent_ppo``) carries its LSTM state from one ``act`` to
+    the next; :meth:`reset` starts it afresh, as evaluation does at every episode's start.
     ``source`` says what was loaded (``model/ (512 steps)``)."""
 
     def __init__(
         self,
-        model: PPO,
+        model: BaseAlgorithm,
         normalizer: VecNormalize | None,
         config: dict[str, Any],
         source: str = "",
@@ -37,12 +41,26 @@ class Agent:
         self.env_id: str = config["env_id"]
         self.env_kwargs: dict[str, Any] = config["env_kwargs"]
         self.source = source
+        self.recurrent = algo_of(config).recurrent
+        self._state: Any = None
+        self._start = np.ones(1, dtype=bool)
+
+    def reset(self) -> None:
+        """A new episode: a recurrent policy's LSTM state starts afresh."""
+        self._state, self._start = None, np.ones(1, dtype=bool)
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         if self.normalizer is not None:
             obs = np.asarray(self.normalizer.normalize_obs(obs))
-        action, _ = self.model.predict(obs, deterministic=deterministic)
+        if not self.recurrent:
+            action, _ = self.model.predict(obs, deterministic=deterministic)
+            return action
+        action, self._state = self.model.predict(
+            obs, state=self._state, episode_start=self._start, deterministic=deterministic
+        )
+        self._start = np.zeros(1, dtype=bool)
         return action
+
 
 
 def load_agent(
@@ -52,7 +70,7 @@ def load_agent(
     that is missing or damaged; with ``best``, ``best_model/``) with its frozen statistics
     (:func:`agents.backends.load_agent` loads a run of either backend).
 
-    PPO is rebuilt from the run's config and the weights loaded into it; nothing is
+    The model is rebuilt from the run's config and the weights loaded into it; nothing is
     unpickled. The ``model.zip`` and ``vecnormalize.pkl`` of an older cpg-env are pickles,
     loaded only with ``trust_pickle``.
     """

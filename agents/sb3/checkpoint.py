@@ -1,12 +1,22 @@
-"""A PPO agent as a snapshot of plain data (agents.rundir), and back, with no pickle.
+"""An SB3 agent as a snapshot of plain data (agents.rundir), and back, with no pickle.
 
-A snapshot holds ``policy.pt`` and ``optimizer.pt`` (``torch.save`` of the state dicts, read
-back with ``torch.load(..., weights_only=True)``, which refuses anything but tensors and plain
-containers), ``vecnormalize.npz`` (the observation and return statistics and the per-env
-return accumulators; read with ``allow_pickle=False``), ``state.json`` (the step and update
-counters) and, in the snapshots training writes, ``rollout.npz`` (the generators, the envs
-mid-episode and PPO's last observation: :mod:`agents.sb3.rollout_state`). Loading rebuilds
-PPO from the run's config (:func:`agents.sb3.model.make_model`) and loads these into it.
+A snapshot holds:
+
+- ``policy.pt`` and ``optimizer.pt``: ``torch.save`` of the state dicts, read back with
+  ``torch.load(..., weights_only=True)``, which refuses anything but tensors and plain
+  containers. PPO's ``optimizer.pt`` is its optimizer's state dict; an off-policy algorithm's
+  maps each optimizer's SB3 name to its state dict, and ``tensors`` to its learned tensors
+  (SAC's entropy coefficient);
+- ``vecnormalize.npz``: the observation and return statistics and the per-env return
+  accumulators, read with ``allow_pickle=False``;
+- ``state.json``: the step and update counters;
+- in the snapshots training writes, ``rollout.npz``: the generators, the envs mid-episode and
+  the algorithm's last observation (:mod:`agents.sb3.rollout_state`);
+- for an off-policy algorithm with ``buffer_in_snapshots``, ``replay.npz``: the replay
+  buffer's filled part.
+
+Loading rebuilds the model from the run's config (:func:`agents.sb3.model.make_model`) and
+loads these into it.
 """
 
 from __future__ import annotations
@@ -19,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.save_util import recursive_getattr
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.rundir import Snapshot, SnapshotError, read_snapshot, write_snapshot
@@ -27,7 +38,9 @@ __all__ = [
     "NORMALIZER_KEYS",
     "load_normalizer",
     "normalizer_arrays",
+    "read_replay",
     "read_rollout",
+    "replay_arrays",
     "restore",
     "save",
     "snapshot_files",
@@ -36,6 +49,9 @@ __all__ = [
 POLICY, OPTIMIZER, STATS, STATE = "policy.pt", "optimizer.pt", "vecnormalize.npz", "state.json"
 #: the rest of an exact resume (agents.sb3.rollout_state), in snapshots of a rollout's start
 ROLLOUT = "rollout.npz"
+#: an off-policy algorithm's replay buffer (its filled part), in snapshots training writes
+REPLAY = "replay.npz"
+_REPLAY_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 NORMALIZER_KEYS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count")
 
 
@@ -85,18 +101,53 @@ def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
     return buffer.getvalue()
 
 
+def _torch_parts(model: BaseAlgorithm) -> tuple[list[str], list[str]]:
+    """SB3's names of ``model``'s optimizers and learned tensors besides the policy."""
+    state_dicts, tensors = model._get_torch_save_params()  # noqa: SLF001
+    return [name for name in state_dicts if name != "policy"], list(tensors or [])
+
+
+def optimizer_state(model: BaseAlgorithm) -> dict[str, Any]:
+    """What ``optimizer.pt`` holds: PPO's optimizer state dict, or every optimizer's by name
+    and the learned tensors (an off-policy algorithm)."""
+    optimizers, tensors = _torch_parts(model)
+    if optimizers == ["policy.optimizer"] and not tensors:
+        return model.policy.optimizer.state_dict()
+    state: dict[str, Any] = {
+        name: recursive_getattr(model, name).state_dict() for name in optimizers
+    }
+    state["tensors"] = {name: recursive_getattr(model, name).detach().clone() for name in tensors}
+    return state
+
+
+def replay_arrays(model: BaseAlgorithm) -> dict[str, np.ndarray] | None:
+    """The filled part of ``model``'s replay buffer as arrays (None: it has none)."""
+    buffer = getattr(model, "replay_buffer", None)
+    if buffer is None:
+        return None
+    filled = buffer.buffer_size if buffer.full else buffer.pos
+    arrays = {
+        field: np.array(getattr(buffer, field)[:filled])
+        for field in _REPLAY_FIELDS
+        if getattr(buffer, field, None) is not None
+    }
+    arrays["pos"], arrays["full"] = np.array(buffer.pos), np.array(buffer.full)
+    return arrays
+
+
 def snapshot_files(
     model: BaseAlgorithm,
     stats: dict[str, np.ndarray] | None,
     steps: int,
     extra: dict[str, Any] | None,
     rollout: dict[str, np.ndarray] | None = None,
+    replay: dict[str, np.ndarray] | None = None,
 ) -> dict[str, bytes]:
     """The files of a snapshot of ``model`` at ``steps`` env steps with statistics ``stats``
-    (and ``rollout``, the state for an exact resume)."""
+    (and ``rollout``, the state for an exact resume; ``replay``, its replay buffer)."""
     files = {
         POLICY: _torch_bytes(model.policy.state_dict()),
-        OPTIMIZER: _torch_bytes(model.policy.optimizer.state_dict()),
+        OPTIMIZER: _torch_bytes(optimizer_state(model)),
         STATE: json.dumps(
             {
                 "num_timesteps": int(steps),
@@ -109,6 +160,8 @@ def snapshot_files(
         files[STATS] = _npz_bytes(stats)
     if rollout is not None:
         files[ROLLOUT] = _npz_bytes(rollout)
+    if replay is not None:
+        files[REPLAY] = _npz_bytes(replay)
     return files
 
 
@@ -158,18 +211,56 @@ def read_stats(snapshot: Snapshot, files: dict[str, bytes]) -> dict[str, np.ndar
     return arrays
 
 
-def read_rollout(path: Any) -> dict[str, np.ndarray] | None:
-    """The rollout state of the snapshot at ``path`` (None if it has none), without pickle."""
+def _read_arrays(path: Any, name: str) -> dict[str, np.ndarray] | None:
     snapshot, files = read_snapshot(path)
-    if ROLLOUT not in files:
+    if name not in files:
         return None
     try:
-        with np.load(io.BytesIO(files[ROLLOUT]), allow_pickle=False) as data:
+        with np.load(io.BytesIO(files[name]), allow_pickle=False) as data:
             return {key: np.array(data[key]) for key in data.files}
     except Exception as err:
         raise SnapshotError(
-            f"{snapshot.path / ROLLOUT} cannot be loaded: {type(err).__name__}: {err}"
+            f"{snapshot.path / name} cannot be loaded: {type(err).__name__}: {err}"
         ) from None
+
+
+def read_rollout(path: Any) -> dict[str, np.ndarray] | None:
+    """The rollout state of the snapshot at ``path`` (None if it has none), without pickle."""
+    return _read_arrays(path, ROLLOUT)
+
+
+def read_replay(path: Any) -> dict[str, np.ndarray] | None:
+    """The replay buffer of the snapshot at ``path`` (None if it has none), without pickle."""
+    return _read_arrays(path, REPLAY)
+
+
+def load_replay(model: BaseAlgorithm, arrays: dict[str, np.ndarray]) -> None:
+    """Put :func:`replay_arrays`' arrays into ``model``'s (new, empty) replay buffer."""
+    buffer = model.replay_buffer  # type: ignore[attr-defined]
+    for field in _REPLAY_FIELDS:
+        target = getattr(buffer, field, None)
+        if target is None or field not in arrays:
+            continue
+        saved = arrays[field]
+        if saved.shape[1:] != target.shape[1:] or len(saved) > len(target):
+            raise ValueError(
+                f"replay {field} of shape {saved.shape}, the run's buffer holds "
+                f"{target.shape} (another buffer_size or n_envs?)"
+            )
+        target[: len(saved)] = saved
+    buffer.pos, buffer.full = int(arrays["pos"]), bool(arrays["full"])
+
+
+def _load_optimizers(model: BaseAlgorithm, state: dict[str, Any]) -> None:
+    optimizers, tensors = _torch_parts(model)
+    if optimizers == ["policy.optimizer"] and not tensors:
+        model.policy.optimizer.load_state_dict(state)
+        return
+    for name in optimizers:
+        recursive_getattr(model, name).load_state_dict(state[name])
+    with torch.no_grad():
+        for name in tensors:
+            recursive_getattr(model, name).copy_(state["tensors"][name])
 
 
 def restore(model: BaseAlgorithm, path: Any, *, optimizer: bool = True) -> Snapshot:
@@ -187,10 +278,8 @@ def restore(model: BaseAlgorithm, path: Any, *, optimizer: bool = True) -> Snaps
         ) from None
     if optimizer:
         try:
-            model.policy.optimizer.load_state_dict(
-                _load_torch(snapshot, files, OPTIMIZER, model.device)
-            )
-        except (ValueError, KeyError, TypeError, AttributeError) as err:
+            _load_optimizers(model, _load_torch(snapshot, files, OPTIMIZER, model.device))
+        except (ValueError, KeyError, TypeError, AttributeError, RuntimeError) as err:
             raise SnapshotError(
                 f"{snapshot.path / OPTIMIZER} does not fit the run's optimizer: {err}"
             ) from None

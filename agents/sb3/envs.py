@@ -22,8 +22,8 @@ from stable_baselines3.common.vec_env import (
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
 from agents.config import registry_id
+from agents.sb3.algorithms import algo_gamma
 from agents.sb3.batched import BatchedVecEnv
-from agents.sb3.model import ppo_gamma
 
 __all__ = [
     "SpacesEnv",
@@ -72,7 +72,7 @@ def make_training_env(
     if stats is not None:
         return VecNormalize.load(str(stats), venv)
     if config["normalize"]:
-        venv = VecNormalize(venv, gamma=ppo_gamma(config), **config["normalize_kwargs"])
+        venv = VecNormalize(venv, gamma=algo_gamma(config), **config["normalize_kwargs"])
     return venv
 
 
@@ -159,7 +159,7 @@ def frozen_normalizer(config: dict[str, Any], venv: VecEnv) -> VecNormalize:
     """The config's VecNormalize around ``venv``, frozen (no updates, no reward scaling)."""
     return VecNormalize(
         venv,
-        gamma=ppo_gamma(config),
+        gamma=algo_gamma(config),
         training=False,
         norm_reward=False,
         **{k: v for k, v in config["normalize_kwargs"].items() if k != "norm_reward"},

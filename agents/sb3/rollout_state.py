@@ -2,8 +2,10 @@
 mid-episode and PPO's place in the rollout, as arrays (a snapshot's ``rollout.npz``).
 
 A snapshot is taken at the start of a rollout. Saved with it here: the global generators of
-torch, NumPy (SB3 shuffles minibatches with it) and Python; PPO's last observation, episode
-starts and episode-info buffer; and every training env's state (:mod:`cpg_env.state`: physics,
+torch, NumPy (SB3 shuffles minibatches and samples replay buffers with it) and Python; the
+algorithm's last observation, episode starts and episode-info buffer (and an off-policy
+algorithm's last unnormalised observation and episode count, a recurrent policy's LSTM
+states); and every training env's state (:mod:`cpg_env.state`: physics,
 CPG, task, generators, time limits), with SB3's ``Monitor`` or ``VecMonitor`` accumulators.
 Put back into a PPO rebuilt from the run's config, training continues as if it never
 stopped: the same parameters, bit for bit, on the same machine and thread count.
@@ -14,6 +16,7 @@ rollout state, and their resume is not exact (it says so).
 
 from __future__ import annotations
 
+import json
 import random
 from collections import deque
 from typing import Any
@@ -149,13 +152,28 @@ def capture(model: BaseAlgorithm) -> dict[str, np.ndarray] | None:
     if venv is None or model._last_obs is None or why_not_exact(venv) is not None:  # noqa: SLF001
         return None
     episodes = [(e["r"], e["l"], e["t"]) for e in (model.ep_info_buffer or [])]
-    return {
+    arrays = {
         **_rng_arrays(),
         "ppo.last_obs": np.array(model._last_obs),  # noqa: SLF001
         "ppo.last_episode_starts": np.array(model._last_episode_starts),  # noqa: SLF001
         "ppo.episodes": np.array(episodes, dtype=np.float64).reshape(-1, 3),
         **_env_arrays(venv),
     }
+    space = model.action_space.np_random.bit_generator.state  # warm-up's random actions
+    arrays["action_space.rng"] = np.array(json.dumps(space))
+    original = getattr(model, "_last_original_obs", None)
+    if original is not None:
+        arrays["offpolicy.last_original_obs"] = np.array(original)
+    if hasattr(model, "_episode_num"):
+        arrays["offpolicy.episode_num"] = np.array(model._episode_num)  # noqa: SLF001
+    lstm = getattr(model, "_last_lstm_states", None)
+    if lstm is not None:
+        for part, (h, c) in zip(("pi", "vf"), lstm, strict=True):
+            arrays[f"lstm.{part}_h"], arrays[f"lstm.{part}_c"] = (
+                h.cpu().numpy().copy(),
+                c.cpu().numpy().copy(),
+            )
+    return arrays
 
 
 def apply(model: BaseAlgorithm, arrays: dict[str, np.ndarray]) -> None:
@@ -171,4 +189,22 @@ def apply(model: BaseAlgorithm, arrays: dict[str, np.ndarray]) -> None:
         buffer.append({"r": r, "l": int(length), "t": t})
     model.ep_info_buffer = buffer
     model.ep_success_buffer = deque(maxlen=model._stats_window_size)  # noqa: SLF001
+    if "action_space.rng" in arrays:
+        model.action_space.np_random.bit_generator.state = json.loads(
+            str(arrays["action_space.rng"])
+        )
+    if "offpolicy.last_original_obs" in arrays:
+        model._last_original_obs = np.array(arrays["offpolicy.last_original_obs"])  # noqa: SLF001
+    if "offpolicy.episode_num" in arrays:
+        model._episode_num = int(arrays["offpolicy.episode_num"])  # noqa: SLF001
+    if "lstm.pi_h" in arrays:
+        from sb3_contrib.common.recurrent.type_aliases import RNNStates
+
+        def tensors(part: str) -> tuple[torch.Tensor, torch.Tensor]:
+            return tuple(  # type: ignore[return-value]
+                torch.from_numpy(np.array(arrays[f"lstm.{part}_{k}"])).to(model.device)
+                for k in "hc"
+            )
+
+        model._last_lstm_states = RNNStates(tensors("pi"), tensors("vf"))  # type: ignore[attr-defined]  # noqa: SLF001
     _load_rngs(arrays)

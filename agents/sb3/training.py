@@ -1,12 +1,19 @@
-"""PPO training of one config into one run directory, fresh or resumed, that survives kills.
+"""SB3 training (PPO or another algorithm, agents.sb3.algorithms) of one config into one run
+directory, fresh or resumed, that survives kills.
 
 The run directory (agents.rundir) gets ``config.yaml`` (the resolved config and package
 versions), the snapshots ``model/`` and ``best_model/``, ``checkpoints/step_<N>/``,
-``eval/evaluations.npz``, ``monitor/`` CSVs and ``tb/PPO_<k>/`` TensorBoard logs (one folder
-per session). Every snapshot holds the state at the start of a rollout (after an update): the
-weights, the optimizer, the VecNormalize statistics and the step counter of one moment, and,
-for envs in this process, the generators and the envs mid-episode (agents.sb3.rollout_state),
-so that a resumed run continues exactly as the run that never stopped.
+``eval/evaluations.npz``, ``monitor/`` CSVs and ``tb/<ALGO>_<k>/`` TensorBoard logs (one
+folder per session). Every snapshot holds the state at the start of a rollout (after an
+update): the weights, the optimizers, the VecNormalize statistics and the step counter of one
+moment, and, for envs in this process, the generators and the envs mid-episode
+(agents.sb3.rollout_state), and an off-policy algorithm's replay buffer, so that a resumed run
+continues exactly as the run that never stopped.
+
+PPO takes that state at every rollout's start (every few thousand steps). An off-policy
+algorithm's rollout is ``train_freq`` steps, often one, so it takes it only where a snapshot
+is due (a checkpoint, a stop, the end): a stop asked for inside a rollout ends training at the
+next rollout's start, after its update.
 """
 
 from __future__ import annotations
@@ -19,7 +26,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch
-from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
@@ -33,6 +39,7 @@ from agents.progress import DEFAULT_EVERY_S, ProgressLines, progress_mode
 from agents.protocols import RunSummary
 from agents.rundir import Snapshot, load_run_config, write_config
 from agents.sb3 import checkpoint, rollout_state
+from agents.sb3.algorithms import algo_of
 from agents.sb3.envs import make_training_env
 from agents.sb3.model import make_model
 from agents.threads import set_torch_threads
@@ -107,12 +114,15 @@ class Boundary(NamedTuple):
     wall_time: float
 
 
-def boundary_of(model: BaseAlgorithm) -> Boundary:
-    """``model``'s state now, as the files of a snapshot."""
+def boundary_of(model: BaseAlgorithm, replay: bool = False) -> Boundary:
+    """``model``'s state now, as the files of a snapshot (with ``replay``, its replay buffer)."""
     normalizer = model.get_vec_normalize_env()
     stats = None if normalizer is None else checkpoint.normalizer_arrays(normalizer)
     steps = int(model.num_timesteps)
-    files = checkpoint.snapshot_files(model, stats, steps, None, rollout_state.capture(model))
+    buffer = checkpoint.replay_arrays(model) if replay else None
+    files = checkpoint.snapshot_files(
+        model, stats, steps, None, rollout_state.capture(model), buffer
+    )
     return Boundary(steps, files, time.time())
 
 
@@ -140,13 +150,18 @@ class RunKeeper(BaseCallback):
         self.diverged_at: int | None = None
         self.evaluated = False  # an evaluation since the last checkpoint
         self.updating = False  # between a rollout's end and the next rollout's start
+        # Off-policy: the state is taken only where a snapshot is due (lazy), and the
+        # replay buffer goes with it where configured.
+        self.lazy = not algo_of(config).on_policy
+        self.replay = self.lazy and config["buffer_in_snapshots"]
+        self.current = True  # the boundary is this rollout's start
 
     @property
     def halted(self) -> bool:
         return self.diverged_at is not None or (self.stop is not None and self.stop.requested)
 
     def _on_rollout_start(self) -> None:
-        self._after_update()
+        self._after_update(final=False)
         self.updating = False
 
     def _on_rollout_end(self) -> None:
@@ -154,20 +169,24 @@ class RunKeeper(BaseCallback):
 
     def _on_training_end(self) -> None:
         if self.updating:  # learn ended after an update, not inside a rollout
-            self._after_update()
+            self._after_update(final=True)
 
-    def _after_update(self) -> None:
+    def _after_update(self, final: bool) -> None:
+        self.current = False
         if self.diverged_at is not None:
             return
         if not finite_parameters(self.model):
             self.diverged_at = int(self.model.num_timesteps)
             return
-        previous, self.boundary = self.boundary, boundary_of(self.model)
-        steps = self.boundary.steps
-        if steps > previous.steps and (
-            self.evaluated or steps // self.freq > previous.steps // self.freq
-        ):
-            self.checkpoint(kept=steps // self.freq > previous.steps // self.freq)
+        previous, steps = self.boundary, int(self.model.num_timesteps)
+        kept = steps // self.freq > previous.steps // self.freq
+        due = steps > previous.steps and (self.evaluated or kept)
+        stopping = self.stop is not None and self.stop.requested
+        if self.lazy and not (due or stopping or final):
+            return
+        self.boundary, self.current = boundary_of(self.model, self.replay), True
+        if due:
+            self.checkpoint(kept=kept)
 
     def checkpoint(self, kept: bool) -> None:
         """Write the remembered state as ``checkpoints/step_<N>``; ``kept``: one of the
@@ -191,7 +210,10 @@ class RunKeeper(BaseCallback):
             rundir.write_snapshot(dest, b.files, b.steps, {"wall_time": b.wall_time, **info})
 
     def _on_step(self) -> bool:
-        return not self.halted
+        if self.diverged_at is not None:
+            return False
+        # Off-policy, a stop waits for the next rollout's start, whose state is then saved.
+        return not (self.halted and (self.current or not self.lazy))
 
 
 def _manifest_entry(path: Path, key: str, default: Any) -> Any:
@@ -239,7 +261,6 @@ class GridEval(BaseCallback):
         from agents.episodes import periodic_evaluation
         from agents.sb3.agent import Agent
 
-        assert isinstance(self.model, PPO)
         agent = Agent(self.model, self.model.get_vec_normalize_env(), self.config)
         returns, lengths = periodic_evaluation(agent, self.config)
         self.evaluations_timesteps.append(int(self.num_timesteps))
@@ -348,12 +369,16 @@ def _continue_monitor_clocks(venv: VecEnv, monitor_dir: Path) -> None:
             inner.set_attr("t_start", t_start, indices=[int(csv.name.split(".")[0])])
 
 
-def _tensorboard(model: PPO, run_dir: Path) -> Path:
-    """A new ``tb/PPO_<k>`` for this session (TensorBoard cannot cut a log back; a resumed
-    session's curve starts at the step it resumed from, in its own folder)."""
-    tb = run_dir / "tb"
-    taken = [int(p.name.split("_")[-1]) for p in tb.glob("PPO_*") if p.name[4:].isdigit()]
-    folder = tb / f"PPO_{max(taken, default=0) + 1}"
+def _tensorboard(model: BaseAlgorithm, run_dir: Path) -> Path:
+    """A new ``tb/<ALGO>_<k>`` (``PPO_1``, ``SAC_2``) for this session (TensorBoard cannot cut
+    a log back; a resumed session's curve starts at the step it resumed from, in its own
+    folder)."""
+    tb, name = run_dir / "tb", type(model).__name__
+    prefix = f"{name}_"
+    taken = [
+        int(p.name[len(prefix) :]) for p in tb.glob(f"{prefix}*") if p.name[len(prefix) :].isdigit()
+    ]
+    folder = tb / f"{prefix}{max(taken, default=0) + 1}"
     model.set_logger(configure(str(folder), ["tensorboard"]))
     return folder
 
@@ -369,7 +394,8 @@ def start_run(
     progress_bar: bool = True,
     progress_every_s: float = DEFAULT_EVERY_S,
 ) -> RunSummary:
-    """Train a fresh PPO agent on ``config`` into the new (or empty) ``run_dir``.
+    """Train a fresh agent (the config's ``algo``) on ``config`` into the new (or empty)
+    ``run_dir``.
 
     Writes ``config`` with the package versions to ``run_dir/config.yaml`` first. Returns the
     summary of :func:`resume_run`. Ctrl-C or SIGTERM saves the model and its statistics
@@ -435,6 +461,7 @@ def resume_run(
         model = make_model(config, venv)
         checkpoint.restore(model, snapshot.path)
         _restore_rollout(model, snapshot)
+        _restore_replay(model, config, snapshot)
         best = _best_score(run_dir)
         return _learn(model, config, run_dir, log, best, progress)
 
@@ -459,7 +486,7 @@ def _resume_source(run_dir: Path, trust_pickle: bool) -> Snapshot | str | None:
     return snapshot
 
 
-def _restore_rollout(model: PPO, snapshot: Snapshot) -> None:
+def _restore_rollout(model: BaseAlgorithm, snapshot: Snapshot) -> None:
     """Continue the snapshot's rollout exactly, where it has its state; else say why not."""
     arrays = checkpoint.read_rollout(snapshot.path)
     if arrays is not None:
@@ -474,6 +501,31 @@ def _restore_rollout(model: PPO, snapshot: Snapshot) -> None:
     why = None if venv is None else rollout_state.why_not_exact(venv)
     reason = why or "the snapshot holds no rollout state (an older cpg-env or step 0)"
     _notice(f"resume is not exact: {reason}; the envs start new episodes")
+
+
+def _restore_replay(model: BaseAlgorithm, config: dict[str, Any], snapshot: Snapshot) -> None:
+    """An off-policy run's replay buffer back from the snapshot; where the snapshot has none
+    (``buffer_in_snapshots: false``), the policy refills it before updates resume."""
+    if getattr(model, "replay_buffer", None) is None:
+        return
+    arrays = checkpoint.read_replay(snapshot.path)
+    if arrays is not None:
+        try:
+            checkpoint.load_replay(model, arrays)
+        except (KeyError, ValueError, TypeError) as err:
+            raise SnapshotError(f"{snapshot.path / checkpoint.REPLAY}: {err}") from None
+        return
+    section = config[config["algo"]]
+    refill = max(int(section.get("learning_starts", 100)), int(section.get("batch_size", 256)))
+    why = "buffer_in_snapshots: false" if not config["buffer_in_snapshots"] else "an older run"
+    _notice(
+        f"resume is not exact: the snapshot holds no replay buffer ({why}); the policy "
+        f"refills it for {refill} steps before updates resume"
+    )
+    algorithm: Any = model
+    algorithm.learning_starts = model.num_timesteps + refill
+    sample = algorithm._sample_action  # noqa: SLF001  the policy's actions, not warm-up's random ones
+    algorithm._sample_action = lambda _starts, *args, **kwargs: sample(0, *args, **kwargs)  # noqa: SLF001
 
 
 def _best_score(run_dir: Path) -> float | None:
@@ -493,6 +545,8 @@ def _resume_pickled(
     if stats is not None and not stats.is_file():
         raise ConfigError(f"cannot resume {run_dir}: no vecnormalize.pkl")
     venv = make_training_env(config, monitor_dir=run_dir / "monitor", stats=stats, append=True)
+    from stable_baselines3 import PPO
+
     model = PPO.load(run_dir / "model.zip", env=venv, device=config["device"])
     log = cut_logs(run_dir, model.num_timesteps, None)
     return _learn(model, config, run_dir, log, None, progress)
@@ -520,7 +574,7 @@ def train(
 
 
 def _learn(
-    model: PPO,
+    model: BaseAlgorithm,
     config: dict[str, Any],
     run_dir: Path,
     log: tuple[list[Any], ...],
@@ -528,7 +582,8 @@ def _learn(
     progress: tuple[bool, float],
 ) -> RunSummary:
     """Learn up to the config's ``total_timesteps``, save, and sum up (the shared step)."""
-    keeper = RunKeeper(config, run_dir, boundary_of(model))
+    replay = not algo_of(config).on_policy and config["buffer_in_snapshots"]
+    keeper = RunKeeper(config, run_dir, boundary_of(model, replay))
     evaluation = GridEval(config, run_dir, keeper)
     evaluation.resume((log[0], log[1], log[2]), best)
     callbacks: list[BaseCallback] = [keeper, evaluation]
@@ -564,10 +619,14 @@ def _learn(
         if venv is not None:
             venv.close()
     if keeper.diverged_at is not None:
+        algo = algo_of(config)
+        smaller = f"{algo.name}.learning_rate" + (
+            f" or {algo.name}.max_grad_norm" if algo.on_policy else ""
+        )
         raise ConfigError(
             f"training diverged: a policy parameter turned NaN or infinite in the update before "
             f"step {keeper.diverged_at}; model/ keeps the last good one, at step "
-            f"{keeper.boundary.steps} (try a smaller ppo.learning_rate or ppo.max_grad_norm)"
+            f"{keeper.boundary.steps} (try a smaller {smaller})"
         )
     results = evaluation.evaluations_results
     signum = stop.signum if stop.requested else None
@@ -576,11 +635,22 @@ def _learn(
         "timesteps": int(keeper.boundary.steps),
         "requested_timesteps": int(config["total_timesteps"]),
         "start_timesteps": int(start_steps),
-        # PPO collects whole rollouts, so it stops at the first multiple of this at or past
+        # SB3 collects whole rollouts, so it stops at the first multiple of this at or past
         # the requested count.
-        "rollout_steps": int(model.n_steps * model.n_envs),
+        "rollout_steps": _rollout_steps(model),
         "wall_time_s": time.perf_counter() - start,
         "last_eval": None if not results else float(np.mean(results[-1])),
         "interrupted": stop.requested,
         "signal": None if signum is None else signal.Signals(signum).name,
     }
+
+
+def _rollout_steps(model: BaseAlgorithm) -> int:
+    """Env steps per rollout (summed over envs): PPO's ``n_steps``, an off-policy algorithm's
+    ``train_freq`` in steps (1 for a frequency in episodes)."""
+    n_steps = getattr(model, "n_steps", None)
+    freq = getattr(model, "train_freq", None)
+    if freq is not None:
+        unit = getattr(freq.unit, "value", "step")
+        return int((freq.frequency if unit == "step" else 1) * model.n_envs)
+    return int((n_steps or 1) * model.n_envs)
