@@ -86,7 +86,15 @@ def _sb3_mlp(agent: Any) -> Mlp:
 
     policy = agent.model.policy
     if not isinstance(policy, ActorCriticPolicy) or getattr(policy, "squash_output", False):
-        raise ConfigError(f"only MLP actor-critic policies export, got {type(policy).__name__}")
+        raise ConfigError(
+            f"only PPO's MLP actor-critic policies export, got {type(policy).__name__} "
+            f"(algo {agent.config.get('algo', 'ppo')})"
+        )
+    if hasattr(policy, "lstm_actor"):  # RecurrentPPO: its LSTM state is not an MLP's
+        raise ConfigError(
+            f"recurrent policies (an LSTM) do not export, got {type(policy).__name__} "
+            f"(algo {agent.config.get('algo', 'ppo')})"
+        )
     if not isinstance(policy.pi_features_extractor, FlattenExtractor):
         raise ConfigError(
             f"only MLP policies export, got the feature extractor "

@@ -198,6 +198,27 @@ def write_snapshot(
     shutil.rmtree(aside, ignore_errors=True)
 
 
+def drop_file(path: str | Path, name: str) -> int:
+    """Remove file ``name`` from the complete snapshot at ``path``: the manifest rewritten
+    without it (atomically), then the file deleted; returns the bytes freed (0 where the
+    snapshot has no such file or is not complete). A kill in between leaves a file the
+    manifest no longer lists, which loading ignores."""
+    path = Path(path)
+    manifest_path = path / MANIFEST
+    try:
+        manifest = json.loads(manifest_path.read_bytes())
+        entry = manifest["files"].pop(name)
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
+    manifest["dropped"] = [*manifest.get("dropped", []), name]
+    tmp = path / f".{MANIFEST}{TMP}{os.getpid()}"
+    _write_synced(tmp, json.dumps(manifest, indent=1).encode())
+    os.replace(tmp, manifest_path)
+    _fsync_dir(path)
+    (path / name).unlink(missing_ok=True)
+    return int(entry.get("size", 0))
+
+
 def read_snapshot(path: str | Path) -> tuple[Snapshot, dict[str, bytes]]:
     """The snapshot at ``path`` and its files' contents, each checked against the manifest.
 

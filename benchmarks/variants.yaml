@@ -177,3 +177,6 @@ go1:
     set: [env_id=cpg_env/Go1Foot-v0, vec_env=batched, "env_kwargs.step_direction={low: -1.5708, high: 1.5708}", env_kwargs.command_schedule=playground]
   prior_raw: {arm: raw, config: go1_prior_raw, suite: true}
   prior_cpg: {arm: cpg, config: go1_prior_cpg, suite: true}
+  # The two prior arms under CrossQ (configs/go1_prior_<arm>_crossq.yaml), untuned.
+  prior_raw_crossq: {arm: raw, config: go1_prior_raw_crossq, suite: true}
+  prior_cpg_crossq: {arm: cpg, config: go1_prior_cpg_crossq, suite: true}

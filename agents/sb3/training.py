@@ -202,10 +202,16 @@ class RunKeeper(BaseCallback):
                     import shutil
 
                     shutil.rmtree(old, ignore_errors=True)
+                elif self.replay:
+                    # Only the newest checkpoint needs the replay buffer (to resume from);
+                    # older ones keep their policy for evaluation, not gigabytes of buffer.
+                    rundir.drop_file(old, checkpoint.REPLAY)
 
     def save(self, dest: Path, **info: Any) -> None:
         """Write the remembered state as the snapshot ``dest``, signals held off meanwhile."""
         b = self.boundary
+        if checkpoint.REPLAY in b.files:  # its size, stated (buffer_in_snapshots)
+            info = {"replay_bytes": len(b.files[checkpoint.REPLAY]), **info}
         with deferred_signals():
             rundir.write_snapshot(dest, b.files, b.steps, {"wall_time": b.wall_time, **info})
 
@@ -630,7 +636,11 @@ def _learn(
         )
     results = evaluation.evaluations_results
     signum = stop.signum if stop.requested else None
-    return {
+    extra: dict[str, Any] = {}
+    if not algo_of(config).on_policy:
+        extra["rollout_text"] = f"{type(model).__name__} collects train_freq x n_envs steps"
+    return {  # type: ignore[typeddict-item]
+        **extra,
         "run_dir": str(run_dir),
         "timesteps": int(keeper.boundary.steps),
         "requested_timesteps": int(config["total_timesteps"]),

@@ -87,12 +87,23 @@ def test_there_is_a_config_per_robot_and_twin():
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
 def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
     run_dir = tmp_path / "run"
+    algo = yaml.safe_load(config.read_text()).get("algo", "ppo")
+    off_policy = algo not in ("ppo", "recurrent_ppo")
     # 4 envs: 16 envs of 64 steps are 1024 steps, 8 evaluations of 1000-step Go1 episodes
-    done = train(config, run_dir, "--set", "n_envs=4")
+    if off_policy:  # no PPO settings: a short warm-up and small batches instead
+        args = ["--total-timesteps", "256", "--set", "eval.freq=128", "--set", "eval.episodes=1",
+                "--set", "checkpoint_freq=128", "--set", f"{algo}.learning_starts=64",
+                "--set", f"{algo}.batch_size=32"]  # fmt: skip
+        done = run("train.py", str(config), "--run-dir", str(run_dir), *args, "--set",
+                   "n_envs=4", cwd=run_dir.parent)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    else:
+        done = train(config, run_dir, "--set", "n_envs=4")
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
-    steps = max(256, 64 * saved["n_envs"])  # whole rollouts of 64 steps x n_envs
+    steps = 256 if off_policy else max(256, 64 * saved["n_envs"])  # PPO: rollouts of 64 x n_envs
     assert f"done: {steps} steps" in done.stdout.splitlines()[-1]
-    assert saved["total_timesteps"] == 256 and saved["ppo"]["n_steps"] == 64
+    assert saved["total_timesteps"] == 256 and saved["algo"] == algo
+    assert off_policy or saved["ppo"]["n_steps"] == 64
     assert {"python", "cpu", "gymnasium", "mujoco", "stable-baselines3", "torch"} <= set(
         saved["versions"]
     )
@@ -103,6 +114,7 @@ def test_each_config_trains_and_fills_its_run_directory(config, tmp_path):
         files |= {"vecnormalize.npz"} if saved["normalize"] else set()
         # a rollout's start, for an exact resume; the best model is for evaluation only
         files |= {"rollout.npz"} if snapshot != "best_model" else set()
+        files |= {"replay.npz"} if off_policy and snapshot != "best_model" else set()
         assert {p.name for p in (run_dir / snapshot).iterdir()} == files, snapshot
     assert not list(run_dir.rglob("*.zip")) and not list(run_dir.rglob("*.pkl"))
     assert list((run_dir / "monitor").glob("*.monitor.csv"))

@@ -25,7 +25,13 @@ def test_variant_resolves_and_builds_its_env(robot, variant):
     arm, _ = studies.variant_spec(robot, variant)
     # cpg_* changes the CPG arm's config, raw_* the raw arm's; the command-following study's
     # arms (cmd_*, prior_*) end in theirs, and a raw arm around the prior is a foot-space id
-    # whose action is a joint-target residual
+    # whose action is a joint-target residual; another algorithm's variant ends in its name
+    from agents.sb3.algorithms import ALGOS
+
+    head, _, algo = variant.rpartition("_")
+    if algo in ALGOS and head:
+        assert config["algo"] == algo
+        variant = head
     assert variant.startswith(arm) or variant.endswith(f"_{arm}") or variant == "cmd_steer"
     residual = config["env_kwargs"].get("joint_residual") is not None
     assert (config["env_id"].endswith("Raw-v0") or residual) == (arm == "raw")
