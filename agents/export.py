@@ -11,8 +11,10 @@ plain to read. ``deploy.json`` is the env's deploy contract (:func:`cpg_env.cont
 deploy_contract`) plus the policy's file, hash and normalisation and the run's config and its
 hash. :class:`cpg_env.deploy.Controller` runs the two on NumPy and onnxruntime alone.
 
-Needs the ``deploy`` extra (``onnx``, ``onnxruntime``). Either backend's MLP exports (SB3's
-``MlpPolicy``, RLlib's default PPO module); any other policy (a recurrent one, another feature
+Needs the ``deploy`` extra (``onnx``, ``onnxruntime``). Either backend's MLP exports: SB3's
+PPO ``MlpPolicy``, the deterministic actors of SAC, TD3, TQC and CrossQ (``tanh`` output
+unscaled into the bounds; CrossQ's batch renormalisation folded into the next Linear layer),
+RLlib's default PPO module. Any other policy (a recurrent one, gSDE, another feature
 extractor) is refused with one line and exit 2.
 """
 
@@ -59,11 +61,20 @@ def _layers(modules: list[Any], rows: int | None = None) -> list[tuple[Any, Any,
     import torch
 
     layers: list[tuple[Any, Any, str | None]] = []
+    affine: tuple[np.ndarray, np.ndarray] | None = None  # a batch renorm's, for the next Linear
     for module in modules:
-        if isinstance(module, torch.nn.Linear):
-            weight, bias = (p.detach().cpu().numpy().astype(np.float32)
+        if type(module).__name__ == "BatchRenorm1d":
+            # as in evaluation (predict): x * a + c per feature, folded into the next Linear
+            a, c = _renorm_affine(module)
+            affine = (a, c) if affine is None else (affine[0] * a, affine[1] * a + c)
+        elif isinstance(module, torch.nn.Linear):
+            weight, bias = (p.detach().cpu().numpy().astype(np.float64)
                             for p in (module.weight, module.bias))  # fmt: skip
-            layers.append((weight, bias, None))
+            if affine is not None:
+                bias = bias + weight @ affine[1]
+                weight = weight * affine[0][None, :]
+                affine = None
+            layers.append((weight.astype(np.float32), bias.astype(np.float32), None))
         elif type(module).__name__ in ACTIVATIONS and layers and layers[-1][2] is None:
             w, b, _ = layers[-1]
             layers[-1] = (w, b, ACTIVATIONS[type(module).__name__])
@@ -74,9 +85,48 @@ def _layers(modules: list[Any], rows: int | None = None) -> list[tuple[Any, Any,
             )
     if not layers:
         raise ConfigError("the policy has no Linear layer to export")
+    if affine is not None:
+        raise ConfigError("the policy ends in a batch normalisation: no Linear to fold it into")
     if rows is not None:
         w, b, activation = layers[-1]
         layers[-1] = (w[:rows], b[:rows], activation)
+    return layers
+
+
+def _renorm_affine(module: Any) -> tuple[np.ndarray, np.ndarray]:
+    """sb3-contrib's BatchRenorm1d in evaluation mode as ``x * a + c`` (float64)."""
+    mean, var = (
+        t.detach().cpu().numpy().astype(np.float64) for t in (module.ra_mean, module.ra_var)
+    )
+    a = 1.0 / np.sqrt(var + float(module.eps))
+    c = -mean * a
+    if module.affine:
+        scale, bias = (
+            t.detach().cpu().numpy().astype(np.float64) for t in (module.scale, module.bias)
+        )
+        a, c = a * scale, c * scale + bias
+    return a, c
+
+
+def _off_policy_layers(agent: Any) -> list[tuple[Any, Any, str | None]]:
+    """The deterministic actor of SAC, TQC, CrossQ (``tanh`` of the Gaussian's mean) or TD3
+    (its ``mu`` network, ending in ``tanh``): outputs in [-1, 1]."""
+    actor = agent.model.policy.actor
+    algo = agent.config.get("algo", "ppo")
+    if getattr(actor, "use_sde", False):
+        raise ConfigError(f"only actors without gSDE export, got {algo} with use_sde: true")
+    if hasattr(actor, "latent_pi"):  # SAC, TQC, CrossQ
+        if type(actor.mu).__name__ != "Linear":
+            raise ConfigError(f"only a Linear mean head exports, got {type(actor.mu).__name__}")
+        layers = _layers([*actor.latent_pi, actor.mu])
+        w, b, activation = layers[-1]
+        if activation is not None:
+            raise ConfigError(f"the actor's mean head has an activation of its own ({activation})")
+        layers[-1] = (w, b, "Tanh")
+        return layers
+    layers = _layers(list(actor.mu))  # TD3: Linear, ReLU, ..., Linear, Tanh
+    if layers[-1][2] != "Tanh":
+        raise ConfigError("the TD3 actor does not end in tanh")
     return layers
 
 
@@ -85,10 +135,21 @@ def _sb3_mlp(agent: Any) -> Mlp:
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
     policy = agent.model.policy
+    space = agent.model.action_space
+    low, high = np.asarray(space.low, dtype=np.float64), np.asarray(space.high, dtype=np.float64)
+    if agent.config.get("algo", "ppo") in ("sac", "td3", "tqc", "crossq"):
+        if not isinstance(policy.actor.features_extractor, FlattenExtractor):
+            raise ConfigError(
+                f"only MLP policies export, got the feature extractor "
+                f"{type(policy.actor.features_extractor).__name__}"
+            )
+        # SB3 unscales the squashed action from [-1, 1] into the space's bounds
+        return Mlp(tuple(_off_policy_layers(agent)), _normalisation(agent), low, high,
+                   scale=(high - low) / 2.0, offset=(high + low) / 2.0)  # fmt: skip
     if not isinstance(policy, ActorCriticPolicy) or getattr(policy, "squash_output", False):
         raise ConfigError(
-            f"only PPO's MLP actor-critic policies export, got {type(policy).__name__} "
-            f"(algo {agent.config.get('algo', 'ppo')})"
+            f"only MLP actor-critic and off-policy actor policies export, got "
+            f"{type(policy).__name__} (algo {agent.config.get('algo', 'ppo')})"
         )
     if hasattr(policy, "lstm_actor"):  # RecurrentPPO: its LSTM state is not an MLP's
         raise ConfigError(
@@ -101,14 +162,17 @@ def _sb3_mlp(agent: Any) -> Mlp:
             f"{type(policy.pi_features_extractor).__name__}"
         )
     layers = _layers([*policy.mlp_extractor.policy_net, policy.action_net])
-    norm = None
-    if agent.normalizer is not None and agent.normalizer.norm_obs:
-        rms, eps = agent.normalizer.obs_rms, float(agent.normalizer.epsilon)
-        norm = {"mean": np.asarray(rms.mean, dtype=np.float64),
-                "divisor": np.sqrt(np.asarray(rms.var, dtype=np.float64) + eps),
-                "clip": float(agent.normalizer.clip_obs)}  # fmt: skip
-    space = agent.model.action_space
-    return Mlp(tuple(layers), norm, np.asarray(space.low), np.asarray(space.high))
+    return Mlp(tuple(layers), _normalisation(agent), np.asarray(space.low), np.asarray(space.high))
+
+
+def _normalisation(agent: Any) -> dict[str, Any] | None:
+    """VecNormalize's observation normalisation as arrays, or None."""
+    if agent.normalizer is None or not agent.normalizer.norm_obs:
+        return None
+    rms, eps = agent.normalizer.obs_rms, float(agent.normalizer.epsilon)
+    return {"mean": np.asarray(rms.mean, dtype=np.float64),
+            "divisor": np.sqrt(np.asarray(rms.var, dtype=np.float64) + eps),
+            "clip": float(agent.normalizer.clip_obs)}  # fmt: skip
 
 
 # RLlib's MeanStdFilter divides by std + this (ray.rllib.utils.numpy.SMALL_NUMBER)

@@ -374,21 +374,36 @@ def test_subprocess_train_imports_contrib_only_when_asked():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("algo", "expected"),
-    [
-        ("sac", "only PPO's MLP actor-critic policies export, got SACPolicy (algo sac)"),
-        ("recurrent_ppo", "recurrent policies (an LSTM) do not export"),
-    ],
-)
-def test_export_refuses_what_it_cannot_write_in_one_line(algo, expected, tmp_path):
+@pytest.mark.parametrize("algo", ["sac", "td3", "tqc", "crossq"])
+def test_an_off_policy_actor_exports_and_acts_as_the_run(algo, tmp_path):
+    """The ONNX actor (tanh of the Gaussian's mean, or TD3's tanh output, unscaled into the
+    bounds; CrossQ's batch renormalisation folded into its Linear layers; VecNormalize
+    folded in) gives the trained agent's actions over an episode."""
+    from agents.backends import load_agent
+    from agents.sb3.training import start_run
+    from tests.agents.test_export import worst_action_gap
+
+    config = load_config(SWIMMER, [*tiny(algo), "normalize=true", "total_timesteps=300"])
+    start_run(config, tmp_path / "run", progress_bar=False)
+    done = run("-m", "agents.export", str(tmp_path / "run"), "--out", str(tmp_path / "out"),
+               cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    agent = load_agent(tmp_path / "run")
+    if algo == "crossq":  # the renorm statistics moved away from (0, 1) while training
+        renorm = agent.model.policy.actor.latent_pi[0]
+        assert float(renorm.ra_var.sub(1).abs().max()) > 1e-3
+    assert worst_action_gap(agent, tmp_path / "out", steps=100) <= 1e-5
+
+
+@pytest.mark.slow
+def test_export_refuses_a_recurrent_policy_in_one_line(tmp_path):
     from agents.sb3.training import start_run
 
-    config = load_config(SWIMMER, [*tiny(algo), "total_timesteps=50"])
+    config = load_config(SWIMMER, [*tiny("recurrent_ppo"), "total_timesteps=50"])
     start_run(config, tmp_path / "run", progress_bar=False)
     done = run("-m", "agents.export", str(tmp_path / "run"), "--out", str(tmp_path / "x"),
                cwd=tmp_path)  # fmt: skip
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and expected in lines[0], done.stderr
+    assert len(lines) == 1 and "recurrent policies (an LSTM) do not export" in lines[0]
     assert not (tmp_path / "x" / "policy.onnx").exists()
