@@ -323,9 +323,13 @@ def test_the_native_vector_env_resumes_exactly(tmp_path):
 @pytest.mark.slow
 def test_evaluate_plot_video_and_perturb_on_an_off_policy_run(tmp_path):
     run_dir = tmp_path / "run"
-    done = run("train.py", str(SWIMMER), "--run-dir", str(run_dir), *cli_args("sac"),
-               "--total-timesteps", "300", cwd=tmp_path)  # fmt: skip
+    args = [a for a in cli_args("sac") if a != "--no-progress"]
+    done = run("train.py", str(SWIMMER), "--run-dir", str(run_dir), *args,
+               "--progress-every", "0", "--total-timesteps", "300", cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
+    progress = [line for line in done.stdout.splitlines() if line.startswith("progress: ")]
+    assert progress and "/300 steps" in progress[-1] and "steps/s" in progress[-1]
+    assert any("last evaluation" in line for line in progress)
     assert (run_dir / "tb" / "SAC_1").is_dir()
     done = run("-m", "agents.evaluate", str(run_dir), "--episodes", "1", "--json",
                str(tmp_path / "e.json"), "--plot", str(tmp_path / "p.png"), "--video",
