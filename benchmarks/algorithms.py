@@ -95,7 +95,8 @@ def write(robot: str, out: Path, cost_file: Path | None) -> str:
         cells = []
         for c in checkpoints:
             scores = by_step.get(c, [])
-            cells.append(f"{summary(scores)} ({len(scores)} seeds)" if scores else "")
+            seeds = f"{len(scores)} seed" + ("s" if len(scores) > 1 else "")
+            cells.append(f"{summary(scores)} ({seeds})" if scores else "")
         cost_text = "" if cost is None else f"{cost:.1f}"
         lines.append(f"| {variant} | {algo} | {cost_text} | " + " | ".join(cells) + " |")
     _plot(robot, found, costs)
