@@ -70,7 +70,7 @@ def relative_costs(path: Path | None, robot: str) -> dict[str, float]:
     if path is None or not path.is_file():
         return {}
     rows = json.loads(path.read_text())["rows"]
-    costs = {}
+    costs: dict[str, float] = {}
     for row in rows:
         name = row["config"]
         if ":" in name or not name.startswith(f"{robot}_"):
@@ -128,11 +128,13 @@ def _plot(robot: str, found: dict[str, dict[int, list[float]]], costs: dict[str,
     axes[0].set_xlabel("env steps (thousands)")
     axes[0].set_ylabel("return (fresh evaluation, 10 episodes)")
     axes[1].set_xlabel("compute: env steps x cost per step relative to PPO (millions)")
-    axes[1].set_xscale("log")
+    for ax in axes:
+        ax.set_xscale("log")
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"{robot}: CPG (solid) and raw (dashed) arms, PPO and off-policy algorithms")
+    fig.suptitle(f"{robot}: CPG (solid) and raw (dashed) arms, PPO and off-policy algorithms "
+                 "(lines: mean over seeds; dots: seeds)")  # fmt: skip
     fig.tight_layout()
     fig.savefig(ROOT / "docs" / f"algorithms_{robot}.png", dpi=110)
     plt.close(fig)

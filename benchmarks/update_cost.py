@@ -75,7 +75,7 @@ def main() -> None:
     from agents.threads import set_torch_threads
 
     set_torch_threads(1)
-    labels = [(c, c, []) for c in args.configs]
+    labels: list[tuple[str, str, list[str]]] = [(c, c, []) for c in args.configs]
     for item in args.set:
         name, _, override = item.partition(":")
         labels.append((item, name, [override]))

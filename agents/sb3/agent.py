@@ -62,7 +62,6 @@ class Agent:
         return action
 
 
-
 def load_agent(
     run_dir: str | Path, best: bool = False, device: str = "cpu", *, trust_pickle: bool = False
 ) -> Agent:

@@ -636,11 +636,7 @@ def _learn(
         )
     results = evaluation.evaluations_results
     signum = stop.signum if stop.requested else None
-    extra: dict[str, Any] = {}
-    if not algo_of(config).on_policy:
-        extra["rollout_text"] = f"{type(model).__name__} collects train_freq x n_envs steps"
-    return {  # type: ignore[typeddict-item]
-        **extra,
+    summary: RunSummary = {
         "run_dir": str(run_dir),
         "timesteps": int(keeper.boundary.steps),
         "requested_timesteps": int(config["total_timesteps"]),
@@ -653,6 +649,9 @@ def _learn(
         "interrupted": stop.requested,
         "signal": None if signum is None else signal.Signals(signum).name,
     }
+    if not algo_of(config).on_policy:
+        summary["rollout_text"] = f"{type(model).__name__} collects train_freq x n_envs steps"
+    return summary
 
 
 def _rollout_steps(model: BaseAlgorithm) -> int:
