@@ -523,7 +523,12 @@ def _restore_replay(model: BaseAlgorithm, config: dict[str, Any], snapshot: Snap
         return
     section = config[config["algo"]]
     refill = max(int(section.get("learning_starts", 100)), int(section.get("batch_size", 256)))
-    why = "buffer_in_snapshots: false" if not config["buffer_in_snapshots"] else "an older run"
+    if checkpoint.REPLAY in snapshot.manifest.get("dropped", []):
+        why = "an older checkpoint: its buffer went when a newer one was written"
+    elif not config["buffer_in_snapshots"]:
+        why = "buffer_in_snapshots: false"
+    else:
+        why = "an older cpg-env"
     _notice(
         f"resume is not exact: the snapshot holds no replay buffer ({why}); the policy "
         f"refills it for {refill} steps before updates resume"

@@ -411,3 +411,21 @@ def test_export_refuses_a_recurrent_policy_in_one_line(tmp_path):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "recurrent policies (an LSTM) do not export" in lines[0]
     assert not (tmp_path / "x" / "policy.onnx").exists()
+
+
+@pytest.mark.slow
+def test_an_older_checkpoint_without_its_buffer_resumes_and_says_why(tmp_path, capsys):
+    import shutil
+
+    from agents.sb3.training import resume_run, start_run
+
+    config = load_config(SWIMMER, [*tiny("sac"), "checkpoint_freq=200", "total_timesteps=600"])
+    start_run(config, tmp_path / "run", progress_bar=False)
+    *older, newest = checkpoints(tmp_path / "run")
+    shutil.rmtree(tmp_path / "run" / "model")
+    shutil.rmtree(newest)
+    summary = resume_run(tmp_path / "run", total_timesteps=600, progress_bar=False)
+    err = capsys.readouterr().err
+    assert f"resuming from checkpoints/{older[-1].name}/" in err
+    assert "holds no replay buffer (an older checkpoint: its buffer went when a newer one" in err
+    assert summary["timesteps"] == 600
