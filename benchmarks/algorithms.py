@@ -117,14 +117,15 @@ def _plot(robot: str, found: dict[str, dict[int, list[float]]], costs: dict[str,
         steps = np.array(sorted(by_step))
         means = np.array([np.mean(by_step[s]) for s in steps])
         style = "-" if arm == "cpg" else "--"
+        marker = {"marker": "o"} if arm == "cpg" else {"marker": "s", "markerfacecolor": "none"}
         label = f"{arm} {algo}"
-        axes[0].plot(steps / 1e3, means, style, marker="o", color=colours[algo], label=label)
+        axes[0].plot(steps / 1e3, means, style, color=colours[algo], label=label, **marker)
         for s in steps:
             axes[0].scatter([s / 1e3] * len(by_step[s]), by_step[s], s=8, color=colours[algo],
                             alpha=0.4)  # fmt: skip
         if algo in costs:
-            axes[1].plot(steps * costs[algo] / 1e6, means, style, marker="o",
-                         color=colours[algo], label=label)  # fmt: skip
+            axes[1].plot(steps * costs[algo] / 1e6, means, style, color=colours[algo],
+                         label=label, **marker)  # fmt: skip
     axes[0].set_xlabel("env steps (thousands)")
     axes[0].set_ylabel("return (fresh evaluation, 10 episodes)")
     axes[1].set_xlabel("compute: env steps x cost per step relative to PPO (millions)")
@@ -133,8 +134,8 @@ def _plot(robot: str, found: dict[str, dict[int, list[float]]], costs: dict[str,
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"{robot}: CPG (solid) and raw (dashed) arms, PPO and off-policy algorithms "
-                 "(lines: mean over seeds; dots: seeds)")  # fmt: skip
+    fig.suptitle(f"{robot}: CPG (solid, filled) and raw (dashed, open) arms, PPO and off-policy "
+                 "algorithms (lines: mean over seeds; dots: seeds)")  # fmt: skip
     fig.tight_layout()
     fig.savefig(ROOT / "docs" / f"algorithms_{robot}.png", dpi=110)
     plt.close(fig)
