@@ -284,9 +284,9 @@ def test_sigkill_inside_the_buffer_save_keeps_the_previous_snapshot(tmp_path):
 # ---------------------------------------------------------------------------- the rest
 @pytest.mark.slow
 def test_a_diverged_update_keeps_the_last_good_model(tmp_path):
+    from agents.sb3.callbacks import RunKeeper, boundary_of
     from agents.sb3.envs import make_training_env
     from agents.sb3.model import make_model
-    from agents.sb3.training import RunKeeper, boundary_of
 
     config = load_config(SWIMMER, tiny("crossq"))
     venv = make_training_env(config)

@@ -429,9 +429,9 @@ def test_a_diverged_update_stops_the_run_and_keeps_the_last_good_model(trained_q
 
     from agents.rundir import load_run_config
     from agents.sb3 import checkpoint
+    from agents.sb3.callbacks import RunKeeper, boundary_of, finite_parameters
     from agents.sb3.envs import make_training_env
     from agents.sb3.model import make_model
-    from agents.sb3.training import RunKeeper, boundary_of, finite_parameters
 
     config = load_run_config(trained_quick)
     venv = make_training_env(config)
