@@ -175,6 +175,10 @@ def append(path: Path, record: dict[str, Any]) -> None:
         f.write(json.dumps(record) + "\n")
 
 
+# A commanded arm's trial is scored on the command suite: its errors and falls are logged too.
+TRIAL_TRACKING = ("mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel", "fall_rate")
+
+
 def log_trial(log: Path, robot: str, variant: str, seed: int, sha: str, overrides: list[str],
               path: Path) -> None:  # fmt: skip
     """One line per tuning trial: what changed, at what budget, and the return it reached."""
@@ -185,10 +189,12 @@ def log_trial(log: Path, robot: str, variant: str, seed: int, sha: str, override
         key = (robot, variant, seed, r["checkpoint"], sha)
         if r.get("config_sha") != sha or key in logged:
             continue
+        tracking = {k: r[k] for k in TRIAL_TRACKING if k in r}
+        evaluation = "fresh, deterministic, " + ("the command suite" if tracking else "10 episodes")
         append(log, {
             "robot": robot, "arm": arm, "variant": variant, "changed": overrides,
             "budget": r["checkpoint"], "seed": seed, "mean_return": r["mean_return"],
-            "evaluation": "fresh, deterministic, 10 episodes", "config_sha": sha,
+            "evaluation": evaluation, "config_sha": sha, **tracking,
         })  # fmt: skip
 
 

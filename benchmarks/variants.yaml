@@ -180,3 +180,13 @@ go1:
   # The two prior arms under CrossQ (configs/go1_prior_<arm>_crossq.yaml), untuned.
   prior_raw_crossq: {arm: raw, config: go1_prior_raw_crossq, suite: true}
   prior_cpg_crossq: {arm: cpg, config: go1_prior_cpg_crossq, suite: true}
+  # Tuning trials of the two prior arms (seed 100, scored on the command suite at 200k and
+  # 1M, the budget of the arm's targets): the same two changes for each, half the initial
+  # action noise (log_std -2) and twice the authority of the action (the CPG arm's half-step
+  # corrections +-8 cm instead of 4, the twin's residuals 1 rad per unit instead of 0.5).
+  prior_cpg_base: {arm: cpg, config: go1_prior_cpg, suite: true}
+  prior_raw_base: {arm: raw, config: go1_prior_raw, suite: true}
+  prior_cpg_logstd_m2: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
+  prior_raw_logstd_m2: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
+  prior_cpg_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.08}"]}
+  prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.joint_residual=1.0]}
