@@ -64,21 +64,34 @@ def command_suite(random: int = SUITE_RANDOM) -> tuple[SuiteEntry, ...]:
 @dataclass(frozen=True)
 class CommandSequence:
     """Commands ``(k, 3)`` (m/s, m/s, rad/s) and the times ``(k,)`` (s) they start at; the
-    first starts at 0, each holds until the next."""
+    first starts at 0, each holds until the next. ``gaits``: the gait each part switches to
+    (a name of the layer's gaits), or None where it keeps the gait in force."""
 
     commands: np.ndarray
     times: np.ndarray
+    gaits: tuple[str | None, ...] = ()
 
     def at(self, t: float) -> np.ndarray:
         """The command in force at time ``t`` s."""
-        return self.commands[int(np.searchsorted(self.times, t, side="right")) - 1]
+        return self.commands[self.index(t)]
+
+    def index(self, t: float) -> int:
+        """Which part is in force at time ``t`` s."""
+        return int(np.searchsorted(self.times, t, side="right")) - 1
+
+    def gait_at(self, t: float) -> str | None:
+        """The gait of the last part up to time ``t`` s that names one (None: none does)."""
+        named = [g for g in self.gaits[: self.index(t) + 1] if g is not None]
+        return named[-1] if named else None
 
 
 def parse_commands(
     text: str, low: Sequence[float] | None = None, high: Sequence[float] | None = None
 ) -> CommandSequence:
     """``"vx,vy,wz@t; ..."`` as a :class:`CommandSequence` (``@t`` may be left out of the
-    first, which starts at 0); with ``low`` and ``high`` each command must lie in them.
+    first, which starts at 0); with ``low`` and ``high`` each command must lie in them. A part
+    may name a gait after its three numbers, ``"vx,vy,wz,gait@t"``: the gait switches there
+    (on a CPG arm with gaits; :func:`agents.episodes.check_sequence` checks the name).
 
     Raises:
         ConfigError: one line naming the bad part: unparsable, not finite, times not
@@ -88,21 +101,28 @@ def parse_commands(
         >>> seq = parse_commands("0.5,0,0; 0,0,0.6@4; 0,0,0@8")
         >>> seq.times.tolist(), seq.at(5.0).tolist()
         ([0.0, 4.0, 8.0], [0.0, 0.0, 0.6])
+        >>> parse_commands("0.4,0,0,trot; 0.4,0,0,pace@3").gaits
+        ('trot', 'pace')
     """
     parts = [p.strip() for p in text.split(";") if p.strip()]
     if not parts:
         raise ConfigError(f"--commands needs 'vx,vy,wz@t; ...', got {text!r}")
     commands: list[list[float]] = []
     times: list[float] = []
+    gaits: list[str | None] = []
     for k, part in enumerate(parts):
         values, at, when = part.partition("@")
+        fields = [v.strip() for v in values.split(",")]
+        gait = None
+        if len(fields) == 4 and fields[3] and not _is_number(fields[3]):
+            gait = fields.pop()
         try:
-            command = [float(v) for v in values.split(",")]
+            command = [float(v) for v in fields]
             start = float(when) if at else (0.0 if k == 0 else math.nan)
         except ValueError:
-            raise ConfigError(f"--commands: cannot read {part!r} as 'vx,vy,wz@t'") from None
+            raise ConfigError(f"--commands: cannot read {part!r} as 'vx,vy,wz[,gait]@t'") from None
         if len(command) != 3:
-            raise ConfigError(f"--commands: {part!r} must have 3 values vx,vy,wz")
+            raise ConfigError(f"--commands: {part!r} must have 3 values vx,vy,wz (then a gait)")
         if not all(math.isfinite(v) for v in (*command, start)):
             raise ConfigError(
                 f"--commands: {part!r} must be finite, with a time '@t' after the first"
@@ -118,4 +138,13 @@ def parse_commands(
                 )
         commands.append(command)
         times.append(start)
-    return CommandSequence(np.array(commands), np.array(times))
+        gaits.append(gait)
+    return CommandSequence(np.array(commands), np.array(times), tuple(gaits))
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

@@ -100,11 +100,12 @@ def run_episode(
     numbers and, for plots, its command and joint traces. ``commands``: a commanded robot's
     command sequence, played in place of the task's own commands."""
     robot: Any = env.unwrapped
-    offset = 0
-    if commands is not None:
-        options = {**(options or {}), "command": commands.commands[0]}
-        offset = command_offset(robot)
+    player = None if commands is None else _Player(env, commands)
+    if player is not None:
+        options = player.reset_options(options)
     obs, info = env.reset(seed=seed, options=options)
+    if player is not None:
+        player.started()
     start_episode(agent)
     model, data = robot.model, robot.data
     joints = model.jnt_qposadr[model.actuator_trnid[channel_actuators(env), 0]]
@@ -131,12 +132,8 @@ def run_episode(
                 tracking[key].append(float(info[key]))
             commanded_trace.append(np.asarray(info["command"], dtype=float))
             achieved.append(trunk_velocity(data))
-            if commands is not None:
-                command = commands.at(length * robot.dt)
-                if not np.array_equal(command, robot.task.command[0]):
-                    robot.hold_command(command)
-                    obs = np.array(obs)
-                    obs[offset : offset + 3] = command
+            if player is not None:
+                obs = player.at(length * robot.dt, obs)
         forces.extend(info["actuator_force"])
         velocities.extend(info["actuator_velocity"])
         if "cpg_output" in info:
@@ -239,12 +236,96 @@ def check_sequence(env: gym.Env, commands: CommandSequence) -> None:
             f"--commands: command {commands.commands[bad[0]].tolist()} lies outside the task's "
             f"ranges {ranges}"
         )
+    named = sorted({g for g in commands.gaits if g is not None})
+    if named:
+        choices = gait_choices(env)
+        if not choices:
+            raise ConfigError(
+                f"--commands names gaits {named}, but this arm has no gait to switch (a raw "
+                "twin, learned phase shifts, or a robot without gait presets)"
+            )
+        unknown = [g for g in named if g not in choices]
+        if unknown:
+            raise ConfigError(f"--commands: gait {unknown[0]!r} is not one of {list(choices)}")
     limit = env.spec.max_episode_steps if env.spec else None
     if limit is not None and commands.times[-1] >= limit * robot.dt:
         raise ConfigError(
             f"--commands: the last command starts at {commands.times[-1]:g} s, after the "
             f"episode's end ({limit * robot.dt:g} s)"
         )
+
+
+class _Player:
+    """A command sequence played into one episode of a commanded robot: the reset's options,
+    then at each step the command (and gait) in force, shown in the observation at once."""
+
+    def __init__(self, env: gym.Env, commands: CommandSequence) -> None:
+        from cpg_env.contract import layer_of
+
+        self.env, self.commands = env, commands
+        self.robot: Any = env.unwrapped
+        self.offset = command_offset(self.robot)
+        self.gait = commands.gait_at(0.0)
+        #: a gait command's schedule (its one-hot ends the observation), or None
+        self.schedule: Any = getattr(layer_of(env), "gait_schedule", None)
+
+    def reset_options(self, options: dict[str, Any] | None) -> dict[str, Any]:
+        options = {**(options or {}), "command": self.commands.commands[0]}
+        if self.gait is not None and self.schedule is not None:
+            options["gait"] = self.gait  # held from the reset on
+        return options
+
+    def started(self) -> None:
+        if self.gait is not None and self.schedule is None:
+            switch_gait(self.env, self.gait)  # a fixed-gait arm: switched before its first step
+
+    def at(self, t: float, obs: Any) -> Any:
+        command = self.commands.at(t)
+        if not np.array_equal(command, self.robot.task.command[0]):
+            self.robot.hold_command(command)
+            obs = np.array(obs)
+            obs[self.offset : self.offset + 3] = command
+        gait = self.commands.gait_at(t)
+        if gait is not None and gait != self.gait:
+            switch_gait(self.env, gait)
+            self.gait = gait
+            if self.schedule is not None:
+                obs = np.array(obs)
+                obs[-len(self.schedule.gaits) :] = self.schedule.one_hot()[0]
+        return obs
+
+
+def gait_choices(env: gym.Env) -> tuple[str, ...]:
+    """The gaits a command can switch this arm to: a gait command's own, else every preset
+    of a CPG arm with a fixed gait; none for raw twins and learned phase shifts."""
+    from cpg_env.contract import layer_of
+    from cpg_env.foot_space import GAITS, FootSpaceCPG
+    from cpg_env.robots import robot_for
+
+    layer = layer_of(env)
+    if isinstance(layer, FootSpaceCPG):
+        if layer.gait is None:
+            return ()
+        return tuple(GAITS) if layer.gait_schedule is None else layer.gait_schedule.gaits
+    if layer is None or env.spec is None:
+        return ()
+    if any(b.name == "phase_shift" for b in layer.action_layout):
+        return ()
+    return tuple(robot_for(env.spec.id).gaits)
+
+
+def switch_gait(env: gym.Env, gait: str) -> None:
+    """Switch a CPG arm to ``gait`` from its next step (:func:`gait_choices`)."""
+    from cpg_env.contract import layer_of
+    from cpg_env.foot_space import FootSpaceCPG
+    from cpg_env.robots import robot_for
+
+    layer: Any = layer_of(env)
+    if isinstance(layer, FootSpaceCPG):
+        layer.set_gait(gait)
+    else:
+        assert env.spec is not None
+        layer.set_phase_shift(robot_for(env.spec.id).gait_phase_shifts(gait))
 
 
 def render_kwargs(env_id: str, env_kwargs: dict[str, Any], camera: str | None) -> dict[str, Any]:

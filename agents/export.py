@@ -335,7 +335,10 @@ def write_export(
     from cpg_env.deploy import CONTRACT_FILE, INPUT_NAME, OUTPUT_NAME, POLICY_FILE
 
     out = Path(out)
-    contract = deploy_contract(env)
+    try:
+        contract = deploy_contract(env)
+    except ValueError as err:  # what the contract cannot hold yet: one line, exit 2
+        raise ConfigError(str(err)) from None
     size = contract["observation"]["size"]
     data = onnx_model(mlp, size).SerializeToString()
     out.mkdir(parents=True, exist_ok=True)

@@ -120,7 +120,9 @@ class Keyboard:
 
         if isinstance(self.layer, FootSpaceCPG):
             gait = self.layer.gait
-            return (tuple(GAITS), gait) if gait is not None else ((), None)
+            schedule = self.layer.gait_schedule  # a gait command: its gaits only
+            names = tuple(GAITS) if schedule is None else schedule.gaits
+            return (names, gait) if gait is not None else ((), None)
         if self.layer is None or env.spec is None:
             return (), None
         gait = env.spec.kwargs.get("gait", "trot")

@@ -190,3 +190,10 @@ go1:
   prior_raw_logstd_m2: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
   prior_cpg_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.08}"]}
   prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.joint_residual=1.0]}
+  # The gait as part of the command (docs/gaits.md): the foot-space CPG around the prior, its
+  # gait (trot, walk or bound) drawn at reset and redrawn every 5 s on average; and the twin
+  # around the prior in walk and in bound (with prior_raw's trot, the per-gait joint-target
+  # policies that a gait switch can swap between).
+  gaits_cpg: {arm: cpg, config: go1_gaits_cpg, suite: true}
+  prior_raw_walk: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.gait=walk]}
+  prior_raw_bound: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.gait=bound]}

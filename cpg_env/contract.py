@@ -334,6 +334,11 @@ def deploy_contract(env: gym.Env) -> dict[str, Any]:
     if isinstance(layer, CPGAction):
         part = _joint_layer(layer)
     elif isinstance(layer, FootSpaceCPG):
+        if layer.gait_schedule is not None:
+            raise ValueError(
+                "the deploy contract has no gait command yet: this env was made with gaits="
+                f"{list(layer.gait_schedule.gaits)}; export a policy trained with one gait"
+            )
         part = _foot_layer(layer)
     else:
         part = _raw_layer(robot, n_actions)

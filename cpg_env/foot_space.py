@@ -36,6 +36,7 @@ from cpg_env.foot_trajectory import (
     foot_features,
     prior_inputs,
 )
+from cpg_env.gait_command import HOLD, GaitSchedule
 from cpg_env.legs import Legs
 from cpg_env.stepping import drive
 
@@ -125,6 +126,13 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         direction_rate: the step direction's rate ``b``, 1/s (critically damped).
         init_phase: ``"random"``: the gait's phases plus one offset uniform in ``[0, 2 pi)``
             (each leg's own with gait=None) from the env's ``np_random``; or fixed phases, rad.
+        gaits: the gait as part of the command (:mod:`cpg_env.gait_command`): the names of
+            :data:`GAITS` it chooses from (``gait`` must be one of them). Each reset draws one
+            uniformly (``reset(options={"gait": name})`` holds one); the observation ends with
+            its one-hot (``gait_command``), ``info["gait"]`` is the index the step ran.
+        gait_interval: with ``gaits``, the mean time between redraws of the gait within an
+            episode (s, exponentially distributed; a redraw is uniform over ``gaits``, so it
+            may keep the gait); None holds the reset's gait for the episode.
 
     Example:
         >>> import gymnasium as gym, cpg_env
@@ -159,6 +167,8 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         init_phase: Any = "random",
         command_prior: Mapping[str, Any] | bool | None = None,
         joint_residual: float | None = None,
+        gaits: Sequence[str] | None = None,
+        gait_interval: float | None = None,
     ) -> None:
         settings = {k: v for k, v in locals().items() if k in FOOT_SPACE_KWARGS}
         gym.utils.EzPickle.__init__(self, env, **settings)
@@ -203,6 +213,8 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self._build_action(gait, amplitude, frequency, step_direction)
         if self.prior is not None:
             self._build_prior_action()
+        #: the gait as part of the command (None: the gait is fixed, or set by set_gait)
+        self.gait_schedule = self._build_gaits(gaits, gait_interval, gait, dt * self._frame_skip)
         self._build_observation(env.observation_space)
         self._init_phase = init_phase
         if not (isinstance(init_phase, str) and init_phase == "random"):
@@ -276,6 +288,25 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         reference = self.legs.hip[:, :2] + nominal
         return CommandPrior.create(spec, reference)
 
+    def _build_gaits(
+        self, gaits: Sequence[str] | None, interval: float | None, gait: str | None,
+        control_dt: float,
+    ) -> GaitSchedule | None:  # fmt: skip
+        if gaits is None:
+            if interval is not None:
+                raise ValueError(f"gait_interval needs gaits, got gait_interval={interval!r}")
+            return None
+        if gait is None or self.cpg.n != 4:
+            raise ValueError(
+                "gaits (the gait as part of the command) needs a gait of the four legs' "
+                f"{sorted(GAITS)}, not learned phase shifts; got gait={gait!r}"
+            )
+        schedule = GaitSchedule(gaits, GAITS, LEG_COUPLING, interval, control_dt)
+        if gait not in schedule.gaits:
+            raise ValueError(f"gait must be one of gaits {list(schedule.gaits)}, got {gait!r}")
+        schedule.reset([0], [schedule.position(gait)], [HOLD])  # until the first reset
+        return schedule
+
     def _build_prior_action(self) -> None:
         """The action of the prior: corrections ``[step_x | step_y | frequency]`` per leg,
         or the joint-target twin's residuals."""
@@ -304,23 +335,29 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         slices = self.cpg.input_slices
         self._prior_dp = self.u0[slices["dp"]].copy()
 
-    def prior_inputs(self, command: FloatArray, actions: FloatArray) -> FloatArray:
+    def prior_inputs(
+        self, command: FloatArray, actions: FloatArray, shifts: FloatArray | None = None
+    ) -> FloatArray:
         """The CPG's inputs ``(N, 3n + m)`` of the prior at commands ``(N, 3)`` with clipped
         actions ``(N, k)`` (their corrections; none for the joint-target twin):
-        :func:`cpg_env.foot_trajectory.prior_inputs`."""
+        :func:`cpg_env.foot_trajectory.prior_inputs`; ``shifts``: each env's target phase
+        shifts ``(N, m)`` (a gait command's), else the layer's gait's."""
         assert self.prior is not None
         corrections = None if self.residual_scale is not None else actions
-        return prior_inputs(
-            self.prior, self.trajectory.step_length, self._prior_dp, command, corrections
-        )
+        dp = self._prior_dp if shifts is None else shifts
+        return prior_inputs(self.prior, self.trajectory.step_length, dp, command, corrections)
 
-    def reset_inputs(self, command: FloatArray) -> FloatArray:
+    def reset_inputs(self, command: FloatArray, shifts: FloatArray | None = None) -> FloatArray:
         """The CPG's inputs at a reset ``(N, 3n + m)``: zero steps (``mu = 1``) in the prior's
-        directions at ``command`` ``(N, 3)``, or :attr:`u_reset` without the prior."""
+        directions at ``command`` ``(N, 3)``, or :attr:`u_reset` without the prior; with
+        ``shifts`` ``(N, m)``, those target phase shifts."""
         if self.prior is None:
-            return np.broadcast_to(self.u_reset, (len(command), self.u_reset.size)).copy()
+            u = np.broadcast_to(self.u_reset, (len(command), self.u_reset.size)).copy()
+            if shifts is not None:
+                u[:, self.cpg.input_slices["dp"]] = shifts
+            return u
         size = int(np.prod(self.action_space.shape or (0,)))
-        u = self.prior_inputs(command, np.zeros((len(command), size)))
+        u = self.prior_inputs(command, np.zeros((len(command), size)), shifts)
         u[:, self.cpg.input_slices["R"]] = 1.0
         return u
 
@@ -386,11 +423,14 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             [np.full(n, 1.0 / self._amp_high), np.full(n, 2.0 / (self._amp_high * self.cpg.a))]
         )
         k = (5 if self.steers else 4) * n
+        g = 0 if self.gait_schedule is None else len(self.gait_schedule.gaits)
         self.observation_space = spaces.Box(
-            np.concatenate([np.broadcast_to(base.low, base.shape), np.full(k, -np.inf)]),
-            np.concatenate([np.broadcast_to(base.high, base.shape), np.full(k, np.inf)]),
+            np.concatenate([np.broadcast_to(base.low, base.shape), np.full(k, -np.inf),
+                            np.zeros(g)]),
+            np.concatenate([np.broadcast_to(base.high, base.shape), np.full(k, np.inf),
+                            np.ones(g)]),
             dtype=np.float64,
-        )
+        )  # fmt: skip
         self.observation_structure = {
             "robot": int(base.shape[0]),
             "amplitude": n,
@@ -398,6 +438,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             "sin_phase": n,
             "cos_phase": n,
             **({"step_direction": n} if self.steers else {}),
+            **({"gait_command": g} if g else {}),
         }
 
     # ------------------------------------------------------------------ formulas
@@ -434,7 +475,17 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         return int(projected.sum())
 
     def _observation(self, obs: np.ndarray, state: FloatArray) -> FloatArray:
-        return np.concatenate([obs, self.features(state)])
+        if self.gait_schedule is None:
+            return np.concatenate([obs, self.features(state)])
+        return np.concatenate([obs, self.features(state), self.gait_schedule.one_hot()[0]])
+
+    def _use_shifts(self, dp: FloatArray) -> None:
+        """Make ``dp`` the CPG's target phase shifts (the live gait's) from the next step."""
+        where = self.cpg.input_slices["dp"]
+        self.u0[where] = dp
+        self.u_reset[where] = dp
+        if self.prior is not None:
+            self._prior_dp = dp.copy()
 
     def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
         action = np.asarray(action, dtype=np.float64)
@@ -454,6 +505,12 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
                 self._commands[:, self.servos] += self.residual_scale * action
         obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
         state = self._states[-1]
+        schedule = self.gait_schedule
+        if schedule is not None:
+            info["gait"] = int(schedule.index[0])  # the gait this step ran
+            if schedule.tick([self.env.unwrapped.np_random]).size:
+                self._use_shifts(schedule.shifts[0])
+                self.gait = schedule.gaits[schedule.index[0]]
         info["ik_projected"] = projected
         info["foot_target"] = self._targets
         info["actuator_force"] = self._forces.copy()
@@ -464,8 +521,27 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
+        schedule = self.gait_schedule
+        held = None
+        if options is not None and "gait" in options:
+            if schedule is None:
+                raise ValueError(
+                    "options['gait'] needs an env made with gaits (the gait as part of the "
+                    "command); this one has none"
+                )
+            held = schedule.position(options["gait"])
+            options = {k: v for k, v in options.items() if k != "gait"}
         obs, info = self.env.reset(seed=seed, options=options)
-        phase = self.draw_phase(self.np_random)
+        index = None
+        if schedule is not None:
+            index, interval = schedule.draw_reset(self.np_random)
+            if held is not None:  # drawn all the same: the streams stay aligned
+                index, interval = held, HOLD
+            schedule.reset([0], [index], [interval])
+            self._use_shifts(schedule.shifts[0])
+            self.gait = schedule.gaits[index]
+            info["gait"] = index
+        phase = self.draw_phase(self.np_random, index)
         if self.prior is None:
             self.cpg.set_inputs(self.u_reset, validate=False)
         else:
@@ -475,13 +551,16 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         info["cpg_state"] = self.cpg_info(state)
         return self._observation(obs, state), info
 
-    def draw_phase(self, rng: np.random.Generator) -> FloatArray:
-        """The phases of a reset, drawn after the robot's own reset noise."""
+    def draw_phase(self, rng: np.random.Generator, gait: int | None = None) -> FloatArray:
+        """The phases of a reset, drawn after the robot's own reset noise (and the gait
+        command's draw: ``gait``, its index in :attr:`gait_schedule`)."""
         n = self.cpg.n
         if not isinstance(self._init_phase, str):
             return np.asarray(self._init_phase)
         if self.gait is None:
             return rng.uniform(0.0, 2.0 * np.pi, n)
+        if gait is not None and self.gait_schedule is not None:
+            return self.gait_schedule.patterns[gait] + rng.uniform(0.0, 2.0 * np.pi)
         pattern = np.asarray(GAITS[self.gait])
         shifts = self.u0[self.cpg.input_slices["dp"]]
         if not np.array_equal(shifts, phase_shifts_for(pattern, [list(p) for p in LEG_COUPLING])):
@@ -491,11 +570,20 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         return pattern + rng.uniform(0.0, 2.0 * np.pi)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        """The CPG's state and inputs (cpg_env.state: exact resume)."""
-        return self.cpg.state_arrays()
+        """The CPG's state and inputs, and the gait command's (cpg_env.state: exact
+        resume)."""
+        arrays = self.cpg.state_arrays()
+        if self.gait_schedule is not None:
+            arrays.update({f"gait.{k}": v for k, v in self.gait_schedule.state_arrays().items()})
+        return arrays
 
     def load_state_arrays(self, arrays: dict[str, Any]) -> None:
         self.cpg.load_state_arrays(arrays)
+        schedule = self.gait_schedule
+        if schedule is not None:
+            schedule.load_state_arrays({k[5:]: v for k, v in arrays.items() if k[:5] == "gait."})
+            self._use_shifts(schedule.shifts[0])
+            self.gait = schedule.gaits[schedule.index[0]]
 
     def set_gait(self, gait: str) -> None:
         """Switch to the phase pattern ``gait`` of :data:`GAITS` from the next step on.
@@ -509,8 +597,11 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         is taken modulo 2 pi nearest to the current one (:func:`cpg_env.cpg.nearest_shifts`),
         so that no leg turns a whole extra cycle to get there. ``gait=None``
         layers learn their phase shifts and have no pattern to switch (a ValueError names the
-        choices). The switch is not part of the constructor's settings: a pickled copy, and an
-        exact resume, start from the constructor's gait.
+        choices). Without ``gaits`` the switch is not part of the constructor's settings: a
+        pickled copy, and an exact resume, start from the constructor's gait. With ``gaits``
+        the gait is part of the command: it must be one of them, shows in the observation
+        from the next step, is held for the rest of the episode (no redraws) and is part of
+        the env's state.
 
         Example:
             >>> import gymnasium as gym, cpg_env
@@ -524,15 +615,18 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
                 "gait=None learns the phase shifts (they are the policy's action): there is no "
                 f"pattern to switch; make the env with a gait of {sorted(GAITS)} to switch gaits"
             )
+        schedule = self.gait_schedule
+        if schedule is not None:
+            schedule.switch(0, schedule.position(gait), hold=True)
+            self._use_shifts(schedule.shifts[0])
+            self.gait = gait
+            return
         if not isinstance(gait, str) or gait not in GAITS:
             raise ValueError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")
         where = self.cpg.input_slices["dp"]
         dp = nearest_shifts(phase_shifts_for(GAITS[gait], [list(p) for p in LEG_COUPLING]),
                             self.u0[where])  # fmt: skip
-        self.u0[where] = dp
-        self.u_reset[where] = dp
-        if self.prior is not None:
-            self._prior_dp = dp.copy()
+        self._use_shifts(dp)
         self.gait = gait
 
     def action_for(self, **values: Any) -> np.ndarray:

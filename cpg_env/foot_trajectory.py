@@ -238,13 +238,14 @@ def prior_inputs(
     corrections: FloatArray | None,
 ) -> FloatArray:
     """The CPG's inputs ``(N, 3n + m)``, laid out ``[omega | dp | R | offset]``, of the prior at
-    commands ``(N, 3)``: ``omega`` of ``frequency + df``, the gait's ``phase_shifts`` ``(m,)``,
+    commands ``(N, 3)``: ``omega`` of ``frequency + df``, the gait's ``phase_shifts`` ``(m,)``
+    (or each env's, ``(N, m)``),
     ``mu = 1 + |h| / step_length`` and ``psi = atan2(h_y, h_x)`` of
     ``h = half_steps(command) + dh``; ``corrections``: clipped actions ``(N, 3n)``,
     ``[step_x | step_y | frequency]`` per leg in ``[-1, 1]``, or None (the joint-target twin:
     the prior alone)."""
     n = prior.reference_xy.shape[0]
-    m = phase_shifts.shape[0]
+    m = phase_shifts.shape[-1]
     h = prior.half_steps(command)
     f = np.full((len(command), n), prior.frequency)
     if corrections is not None:

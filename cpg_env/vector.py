@@ -31,6 +31,8 @@ from numpy.typing import NDArray
 
 from cpg_env.action_map import force_cost
 from cpg_env.cpg import BatchCPG
+from cpg_env.foot_trajectory import GAITS, LEG_COUPLING
+from cpg_env.gait_command import GaitSchedule
 from cpg_env.physics import FloatArray, IntArray, MujocoBatchBackend, PhysicsBackend
 from cpg_env.robots import ROBOTS, Robot, make_cpg, make_foot, make_raw
 from cpg_env.robots.task import RobotTask
@@ -212,6 +214,10 @@ class RobotVectorEnv(VectorEnv):
         """What a reset draws after the robot's noise (the CPG's phases)."""
         return None
 
+    def _after_task_step(self, info: dict[str, Any], stepping: IntArray | None) -> None:
+        """After the task's reward and before the observation of a step (``stepping``: the
+        envs that stepped, None for all): a gait command's redraws."""
+
     def _reset_extra(self, rows: IntArray, extra: list[FloatArray | None]) -> None:
         pass
 
@@ -289,7 +295,9 @@ class RobotVectorEnv(VectorEnv):
                 force[stepping] = self.physics.step(stepping, ctrl[stepping])
         ctrl_cost = self._control_cost(actions, force)
         self.task.applied(ctrl, force)
+        self.task.stepping(stepping)
         reward, terminated, info = self.task.step_values(self.physics, self._before, ctrl_cost)
+        self._after_task_step(info, stepping)
         obs = self._observation(self.task.observe(self.physics))
         obs, reward = self._finish_step(obs, reward, info, force)
         info["actuator_velocity"] = self.physics.actuator_velocity.copy()
@@ -495,6 +503,14 @@ class FootSpaceVectorEnv(RobotVectorEnv):
         self.layer = layer
         single = layer.cpg
         self.cpg = BatchCPG.like(single, self.num_envs, exact=True)
+        #: each env's gait command (None without the layer's ``gaits``)
+        self.gait_schedule: GaitSchedule | None = None
+        if layer.gait_schedule is not None:
+            s = layer.gait_schedule
+            self.gait_schedule = GaitSchedule(s.gaits, GAITS, LEG_COUPLING, s.interval,
+                                              s.control_dt, self.num_envs)  # fmt: skip
+        self._gait_pending: list[tuple[int, int]] = []
+        self._dp = single.input_slices["dp"]
         self._inputs = np.broadcast_to(layer.u_reset, (self.num_envs, layer.u0.size)).copy()
         self.cpg.set_inputs(self._inputs)
         self._states = np.zeros((self.num_envs, self.frame_skip, 5 * single.n))
@@ -505,10 +521,14 @@ class FootSpaceVectorEnv(RobotVectorEnv):
     def commands(self, actions: np.ndarray) -> FloatArray:
         layer = self.layer
         clipped = np.minimum(np.maximum(actions.astype(np.float64, copy=False), -1.0), 1.0)
+        gaits = self.gait_schedule
         if layer.prior is None:
             self._inputs[:] = layer.u0 + clipped @ layer.U
+            if gaits is not None:
+                self._inputs[:, self._dp] = gaits.shifts
         else:
-            self._inputs[:] = layer.prior_inputs(self._command(), clipped)
+            shifts = None if gaits is None else gaits.shifts
+            self._inputs[:] = layer.prior_inputs(self._command(), clipped, shifts)
         self.cpg.set_inputs(self._inputs, validate=False)
         # (as the single env's rollout: the phases and amplitudes bit for bit)
         self._states = self.cpg.rollout_states(self.frame_skip).transpose(1, 0, 2)
@@ -537,28 +557,54 @@ class FootSpaceVectorEnv(RobotVectorEnv):
         return obs, reward
 
     def _draw_extra(self, rng: np.random.Generator) -> FloatArray | None:
-        return self.layer.draw_phase(rng)
+        if self.gait_schedule is None:
+            return self.layer.draw_phase(rng)
+        index, interval = self.gait_schedule.draw_reset(rng)
+        self._gait_pending.append((index, interval))
+        return self.layer.draw_phase(rng, index)
 
     def _reset_extra(self, rows: Any, extra: list[FloatArray | None]) -> None:
-        if self.layer.prior is None:
+        gaits = self.gait_schedule
+        shifts = None
+        if gaits is not None:
+            drawn = np.array(self._gait_pending, dtype=np.int64).reshape(-1, 2)
+            self._gait_pending.clear()
+            gaits.reset(rows, drawn[:, 0], drawn[:, 1])
+            shifts = gaits.shifts[rows]
+        if self.layer.prior is None and shifts is None:
             self._inputs[rows] = self.layer.u_reset
         else:
-            self._inputs[rows] = self.layer.reset_inputs(self._command()[rows])
+            self._inputs[rows] = self.layer.reset_inputs(self._command()[rows], shifts)
         self.cpg.set_inputs(self._inputs, validate=False)
         self.cpg.reset(np.array(extra), rows=rows)
 
+    def _after_task_step(self, info: dict[str, Any], stepping: IntArray | None) -> None:
+        if self.gait_schedule is not None:
+            info["gait"] = self.gait_schedule.index.copy()  # the gait this step ran
+            self.gait_schedule.tick(self._rngs, stepping)
+
     def _observation(self, obs: FloatArray) -> FloatArray:
-        return np.concatenate([obs, self.layer.features(self.cpg.state)], axis=1)
+        if self.gait_schedule is None:
+            return np.concatenate([obs, self.layer.features(self.cpg.state)], axis=1)
+        parts = [obs, self.layer.features(self.cpg.state), self.gait_schedule.one_hot()]
+        return np.concatenate(parts, axis=1)
 
     def _extra_reset_info(self, info: dict[str, Any]) -> None:
         info["cpg_state"] = self.layer.cpg_info(self.cpg.state)
+        if self.gait_schedule is not None:
+            info["gait"] = self.gait_schedule.index.copy()
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return {**super().state_arrays(), "inputs": self._inputs.copy()}
+        arrays = {**super().state_arrays(), "inputs": self._inputs.copy()}
+        if self.gait_schedule is not None:
+            arrays.update({f"gait.{k}": v for k, v in self.gait_schedule.state_arrays().items()})
+        return arrays
 
     def load_state_arrays(self, arrays: dict[str, Any]) -> None:
         super().load_state_arrays(arrays)
         self._inputs[...] = arrays["inputs"]
+        if self.gait_schedule is not None:
+            self.gait_schedule.load_state_arrays(_part(arrays, "gait."))
 
 
 def pop_num_threads(kwargs: dict[str, Any]) -> int:

@@ -380,6 +380,8 @@ class Go1Task:
         self.next_command = np.full(n, HOLD, dtype=np.int64)
         #: each env's generator, for the redraws of the "playground" schedule
         self.rngs: list[np.random.Generator | None] = [None] * n
+        #: the envs that take the next step (None: all; the vector env sets it)
+        self.stepping: NDArray[np.intp] | None = None
         self._redraws = s.command_schedule == "playground"
         self._zero = np.asarray(COMMAND_ZERO)
         self._terms = tuple((name, w * s.dt) for name, w in s.weights.items())
@@ -529,8 +531,13 @@ class Go1Task:
     def _redraw(self) -> None:
         """Count down to each env's next command; redraw those that are due (after the
         reward, so the next observation shows the command the next reward scores)."""
-        self.next_command -= 1
-        due = np.flatnonzero(self.next_command <= 0)
+        rows = self.stepping
+        if rows is None:
+            self.next_command -= 1
+            due = np.flatnonzero(self.next_command <= 0)
+        else:  # envs that reset instead of stepping (the vector env's autoreset) draw nothing
+            self.next_command[rows] -= 1
+            due = rows[self.next_command[rows] <= 0]
         for i in due.tolist():  # rare: once in 250 steps per env on average
             rng = self.rngs[i]
             if rng is None:
@@ -767,6 +774,9 @@ class Go1VectorTask(RobotTask):
 
     def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
         self._ctrl, self._force = ctrl[:, -1], force[:, -1]
+
+    def stepping(self, rows: Any) -> None:
+        self.formulas.stepping = rows
 
     def position(self, physics: PhysicsBackend) -> FloatArray:
         return physics.qpos[:, 0:2].copy()

@@ -84,6 +84,11 @@ class RobotTask:
         """The commands and forces ``(N, frame_skip, nu)`` of the step about to be scored,
         for robots whose reward reads them."""
 
+    def stepping(self, rows: IntArray | None) -> None:
+        """The envs that take the step about to be scored (None: all); the others reset
+        instead (the vector env's autoreset step), so a task that draws within an episode
+        must not draw for them: their single envs take no step there."""
+
     def observe(self, physics: PhysicsBackend) -> FloatArray:
         raise NotImplementedError
 

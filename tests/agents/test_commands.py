@@ -128,3 +128,50 @@ def test_the_cli_plays_a_sequence_and_refuses_a_bad_one_in_one_line(tmp_path):
     assert done.returncode == 0, done.stderr
     result = json.loads((tmp_path / "out.json").read_text())
     assert result["episodes"][0]["length"] == 1000 and (tmp_path / "plot.png").stat().st_size
+
+
+def test_a_sequence_names_gaits_and_the_observation_shows_them_at_once():
+    seq = parse_commands("0.4,0,0,trot; 0.4,0,0,pace@0.5; 0,0,0@1")
+    assert seq.gaits == ("trot", "pace", None) and seq.gait_at(1.5) == "pace"
+
+    class GaitRecorder(_Recorder):
+        env_id = "cpg_env/Go1Foot-v0"
+        env_kwargs = {"command_prior": True, "gaits": ["trot", "pace"], "gait_interval": 0.1}
+
+    agent = GaitRecorder()
+    result = evaluate(agent, episodes=1, commands=seq, episode_steps=75)
+    seen = np.array(agent.seen)
+    # 0.5 s is 25 steps: the one-hot is trot's, then pace's from the step at which it
+    # starts, held (no redraws, whatever gait_interval says)
+    np.testing.assert_array_equal(seen[:25, -2:], np.tile([1.0, 0.0], (25, 1)))
+    np.testing.assert_array_equal(seen[25:, -2:], np.tile([0.0, 1.0], (50, 1)))
+    assert result["episodes"][0]["length"] == 75
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "text", "match"),
+    [
+        ("cpg_env/Go1Raw-v0", {}, "0.4,0,0,pace", "no gait to switch"),
+        ("cpg_env/Go1Foot-v0", {"gait": None}, "0.4,0,0,pace", "no gait to switch"),
+        ("cpg_env/Go1Foot-v0", {"gaits": ["trot", "pace"]}, "0.4,0,0,walk", "not one of"),
+        ("cpg_env/Go1Foot-v0", {}, "0.4,0,0,gallop", "not one of"),
+    ],
+)
+def test_a_gait_the_arm_cannot_take_is_refused(env_id, kwargs, text, match):
+    class Agent(_Recorder):
+        pass
+
+    Agent.env_id, Agent.env_kwargs = env_id, kwargs
+    with pytest.raises(ConfigError, match=match):
+        evaluate(Agent(), episodes=1, commands=parse_commands(text), episode_steps=5)
+
+
+def test_a_fixed_gait_arm_switches_gait_on_command():
+    class Agent(_Recorder):
+        env_id, env_kwargs = "cpg_env/Go1Foot-v0", {"command_prior": True}
+
+    agent = Agent()
+    env = gym.make(agent.env_id, **agent.env_kwargs)
+    run_episode(env, agent, 0, True, max_steps=30,
+                commands=parse_commands("0.4,0,0; 0.4,0,0,bound@0.2"))  # fmt: skip
+    assert env.get_wrapper_attr("gait") == "bound"

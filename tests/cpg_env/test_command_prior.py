@@ -261,3 +261,34 @@ def test_gymnasium_and_sb3_check_env(kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sb3_checker.check_env(gym.make(ENV_ID, **kwargs), warn=True, skip_render_check=True)
+
+
+def test_vector_env_draws_no_command_for_an_env_that_resets(monkeypatch):
+    """In the vector env's autoreset step an ended env resets instead of stepping; a redraw
+    due there must not draw from its generator (its single env takes no step). Redraws every
+    step or two make such a step certain."""
+    import cpg_env.robots.go1 as go1
+
+    monkeypatch.setattr(go1, "COMMAND_INTERVAL", 0.03)
+    kwargs = {"command_schedule": "playground", "max_episode_steps": 30}
+    n = 3
+    envs = gym.make_vec("cpg_env/Go1Raw-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                        **kwargs)  # fmt: skip
+    singles = [gym.make("cpg_env/Go1Raw-v0", **kwargs) for _ in range(n)]
+    envs.reset(seed=1)
+    for i, env in enumerate(singles):
+        env.reset(seed=1 + i)
+    rng = np.random.default_rng(0)
+    done, resets = [False] * n, 0
+    for _ in range(100):
+        actions = rng.uniform(-0.3, 0.3, (n, 12))
+        obs, *_ = envs.step(actions)
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, _ = env.reset()
+                done[i], resets = False, resets + 1
+            else:
+                o, _, terminated, truncated, _ = env.step(actions[i])
+                done[i] = terminated or truncated
+            np.testing.assert_allclose(o, obs[i], rtol=0, atol=1e-12)
+    assert resets >= 6
