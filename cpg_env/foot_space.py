@@ -474,6 +474,12 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self._commands[:, self.servos] = q.reshape(self._frame_skip, -1)
         return int(projected.sum())
 
+    @property
+    def servo_targets(self) -> FloatArray:
+        """The servo targets of the last step's physics steps ``(frame_skip, nu)`` (actuator
+        order; a copy)."""
+        return self._commands.copy()
+
     def _observation(self, obs: np.ndarray, state: FloatArray) -> FloatArray:
         if self.gait_schedule is None:
             return np.concatenate([obs, self.features(state)])
