@@ -84,7 +84,8 @@ class Episode:
     """One episode, stepped by hand: servo targets, contacts and tracking errors recorded."""
 
     def __init__(self, env: gym.Env, seed: int, command: Any, gait: str) -> None:
-        self.env, self.layer, self.robot = env, layer_of(env), env.unwrapped
+        self.env, self.layer = env, layer_of(env)
+        self.robot: Any = env.unwrapped  # a MujocoEnv
         self.schedule = self.layer.gait_schedule
         options: dict[str, Any] = {"command": command}
         if self.schedule is not None:
@@ -137,7 +138,7 @@ class Episode:
 
 def held(agent: Any, gait: str, seed: int) -> dict[str, Any]:
     """The commands of :data:`COMMANDS`, each held with ``gait`` for :data:`EPISODE_S`."""
-    rows = []
+    rows: list[dict[str, Any]] = []
     for k, (label, command) in enumerate(COMMANDS.items()):
         env = _env(agent, round(EPISODE_S / 0.02))
         ep = Episode(env, seed + k, command, gait)
