@@ -9,10 +9,13 @@ swapping per-gait policies and against an instantaneous phase reset?
 command prior, its gait part of the command). ``--twins``: runs of the joint-target twin around
 the prior (``configs/go1_prior_raw.yaml``), one per gait, trained in that gait alone.
 
-**Per gait** (every gait of the gaits run): 8 commands held for 10 s each (standing, forward
-0.4 and 0.8 m/s, backward 0.4, left and right 0.4, turning at +-0.6 rad/s), the gait held too.
-Reported: planar and yaw-rate errors, falls, and the share of moving episodes whose footfalls
-(:mod:`agents.gait`, the last 6 s) are classified as the commanded gait. The per-gait twins run
+**Per gait** (every gait of the gaits run): 9 commands held for 10 s each (standing, forward
+0.4, 0.8 and 1.2 m/s, backward 0.4, left and right 0.4, turning at +-0.6 rad/s), the gait held
+too.
+Reported: planar and yaw-rate errors, falls, the share of moving episodes whose footfalls
+(:mod:`agents.gait`, the last 6 s) are classified as the commanded gait, and at the forward
+commands the speed walked and the cost of transport (agents.evaluate's: the actuators'
+absolute mechanical work over the weight times the path walked). The per-gait twins run
 the same commands in their own gait.
 
 **Switches**: 0.4 m/s forward, the gait switching every ``--seconds`` through the gaits and
@@ -41,10 +44,12 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import cpg_env  # noqa: F401  registers the ids
 from agents import gait as gait_analysis
+from agents import metrics
 from agents.episodes import trunk_velocity
 from agents.errors import ConfigError
 from cpg_env.contract import layer_of
@@ -55,12 +60,14 @@ COMMANDS = {
     "stand": (0.0, 0.0, 0.0),
     "forward 0.4": (0.4, 0.0, 0.0),
     "forward 0.8": (0.8, 0.0, 0.0),
+    "forward 1.2": (1.2, 0.0, 0.0),
     "backward 0.4": (-0.4, 0.0, 0.0),
     "left 0.4": (0.0, 0.4, 0.0),
     "right 0.4": (0.0, -0.4, 0.0),
     "turn +0.6": (0.0, 0.0, 0.6),
     "turn -0.6": (0.0, 0.0, -0.6),
 }
+FORWARD = ("forward 0.4", "forward 0.8", "forward 1.2")  # the cost of transport's speeds
 EPISODE_S = 10.0
 CLASSIFY_S = 6.0  # the last seconds of a held episode whose footfalls are classified
 SWITCH_COMMAND = (0.4, 0.0, 0.0)
@@ -99,6 +106,9 @@ class Episode:
         self.planar: list[float] = []
         self.yaw: list[float] = []
         self.speed: list[float] = []
+        self.forces: list[np.ndarray] = []
+        self.velocities: list[np.ndarray] = []
+        self.path = 0.0
         self.fell = False
 
     def switch(self, gait: str, how: str) -> None:
@@ -117,7 +127,11 @@ class Episode:
             cpg.load_state_arrays(arrays)
 
     def step(self, agent: Any) -> bool:
+        before = self.robot.data.qpos[:2].copy()
         self.obs, _, terminated, truncated, info = self.env.step(agent.act(self.obs, True))
+        self.path += float(np.linalg.norm(self.robot.data.qpos[:2] - before))
+        self.forces.append(info["actuator_force"])
+        self.velocities.append(info["actuator_velocity"])
         self.targets.append(self.layer.servo_targets)
         assert self.feet is not None
         self.contacts.append(gait_analysis.contacts_of(self.robot.data, self.feet))
@@ -126,6 +140,15 @@ class Episode:
         self.speed.append(float(np.linalg.norm(trunk_velocity(self.robot.data)[:2])))
         self.fell |= bool(terminated)
         return bool(terminated or truncated)
+
+    def cost_of_transport(self) -> float:
+        """Over the path walked in the plane, whichever way (agents.evaluate's definition)."""
+        model = self.robot.model
+        return metrics.cost_of_transport(
+            np.concatenate(self.forces), np.concatenate(self.velocities),
+            dt=float(model.opt.timestep), mass=mujoco.mj_getTotalmass(model),
+            gravity=float(np.linalg.norm(model.opt.gravity)), distance=self.path,
+        )  # fmt: skip
 
     def gait_of(self, start: int, stop: int) -> str:
         assert self.feet is not None
@@ -149,6 +172,7 @@ def held(agent: Any, gait: str, seed: int) -> dict[str, Any]:
         rows.append({
             "command": label, "planar": float(np.mean(ep.planar)),
             "yaw": float(np.mean(ep.yaw)), "fell": ep.fell,
+            "speed": float(np.mean(ep.speed)), "cost_of_transport": ep.cost_of_transport(),
             "classified": ep.gait_of(start, steps),
         })  # fmt: skip
         env.close()
@@ -227,6 +251,15 @@ def tables(result: dict[str, Any]) -> str:
                 f"| {name} | {r['gait']} | {r['planar']:.3f} | {r['yaw']:.3f} | "
                 f"{r['falls']} of {len(r['rows'])} | {r['agreement']:.0%} |"
             )
+    lines += ["", "| policy | gait | " + " | ".join(f"{c}: speed (m/s), CoT" for c in FORWARD)
+              + " |", "| --- | --- |" + " ---: |" * len(FORWARD)]  # fmt: skip
+    for who in ("gaits", "twins"):
+        name = "gait command (one CPG policy)" if who == "gaits" else "per-gait twin"
+        for r in result[who]:
+            rows = {row["command"]: row for row in r["rows"]}
+            cells = [f"{rows[c]['speed']:.2f}, {rows[c]['cost_of_transport']:.2f}"
+                     + (" (fell)" if rows[c]["fell"] else "") for c in FORWARD]  # fmt: skip
+            lines.append(f"| {name} | {r['gait']} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "| switch | peak rate before -> after (rad/s) | peak jerk before -> after (rad/s^3) | "
