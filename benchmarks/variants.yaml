@@ -197,3 +197,9 @@ go1:
   gaits_cpg: {arm: cpg, config: go1_gaits_cpg, suite: true}
   prior_raw_walk: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.gait=walk]}
   prior_raw_bound: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.gait=bound]}
+  # The steering foot-space arm with its phase shifts learned too (gait=None): does a policy
+  # change gait with speed by itself (docs/gaits.md)?
+  cmd_steer_phases:
+    arm: cpg
+    suite: true
+    set: [env_id=cpg_env/Go1Foot-v0, vec_env=batched, "env_kwargs.step_direction={low: -1.5708, high: 1.5708}", env_kwargs.command_schedule=playground, env_kwargs.gait=null]

@@ -204,6 +204,11 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             "b": _rate("direction_rate", direction_rate),
         }
         self.cpg = CPG(n, R=1.0, omega=0.0, **rates, dt=dt, coupling=coupling)
+        if self.prior is not None and gait is None:
+            raise ValueError(
+                "command_prior runs a fixed gait (its action has no phase shifts): make it with "
+                f"a gait of {sorted(GAITS)}, got gait=None"
+            )
         self.gait = gait
         #: whether each leg's step direction is a CPG input (the CPG's offsets are the
         #: directions): learned, or set by the command prior

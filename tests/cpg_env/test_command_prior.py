@@ -235,6 +235,7 @@ def test_a_reset_command_is_held_and_the_episode_schedule_draws_nothing_more():
         ({"command_prior": True, "joint_residual": -1.0}, "joint_residual must be a number > 0"),
         ({"command_prior": True, "frequency": {"low": 0, "high": 4}}, "sets the steps itself"),
         ({"command_schedule": "weekly"}, "command_schedule must be one of episode, playground"),
+        ({"command_prior": True, "gait": None}, "runs a fixed gait.*got gait=None"),
     ],
 )
 def test_bad_settings_are_refused_with_their_name(kwargs, match):
