@@ -67,6 +67,7 @@ COMMANDS = {
     "turn +0.6": (0.0, 0.0, 0.6),
     "turn -0.6": (0.0, 0.0, -0.6),
 }
+SPEEDS = (0.2, 0.4, 0.8, 1.2, 1.5)  # m/s forward, of the learned-phases check
 FORWARD = ("forward 0.4", "forward 0.8", "forward 1.2")  # the cost of transport's speeds
 EPISODE_S = 10.0
 CLASSIFY_S = 6.0  # the last seconds of a held episode whose footfalls are classified
@@ -90,15 +91,15 @@ def _env(agent: Any, steps: int) -> gym.Env:
 class Episode:
     """One episode, stepped by hand: servo targets, contacts and tracking errors recorded."""
 
-    def __init__(self, env: gym.Env, seed: int, command: Any, gait: str) -> None:
+    def __init__(self, env: gym.Env, seed: int, command: Any, gait: str | None) -> None:
         self.env, self.layer = env, layer_of(env)
         self.robot: Any = env.unwrapped  # a MujocoEnv
         self.schedule = self.layer.gait_schedule
         options: dict[str, Any] = {"command": command}
-        if self.schedule is not None:
+        if self.schedule is not None and gait is not None:
             options["gait"] = gait
         self.obs, _ = env.reset(seed=seed, options=options)
-        if self.schedule is None:
+        if self.schedule is None and gait is not None:
             self.layer.set_gait(gait)
         self.feet = gait_analysis.feet_of(self.robot)
         self.targets: list[np.ndarray] = []
@@ -150,13 +151,17 @@ class Episode:
             gravity=float(np.linalg.norm(model.opt.gravity)), distance=self.path,
         )  # fmt: skip
 
-    def gait_of(self, start: int, stop: int) -> str:
+    def analysis(self, start: int, stop: int) -> dict[str, Any]:
+        """:func:`agents.gait.analyse` of the steps ``start:stop``."""
         assert self.feet is not None
         contacts = np.array(self.contacts[start:stop])
-        if len(contacts) < 10:
-            return "none"
         speed = float(np.mean(self.speed[start:stop]))
-        return str(gait_analysis.analyse(contacts, self.robot.dt, speed, self.feet)["gait"])
+        return gait_analysis.analyse(contacts, self.robot.dt, speed, self.feet)
+
+    def gait_of(self, start: int, stop: int) -> str:
+        if stop - start < 10:
+            return "none"
+        return str(self.analysis(start, stop)["gait"])
 
 
 def held(agent: Any, gait: str, seed: int) -> dict[str, Any]:
@@ -185,6 +190,29 @@ def held(agent: Any, gait: str, seed: int) -> dict[str, Any]:
         "agreement": float(np.mean([r["classified"] == gait for r in moving])),
         "rows": rows,
     }
+
+
+def by_speed(agent: Any, seed: int) -> list[dict[str, Any]]:
+    """A policy that picks its own phase shifts (``gait=None``) at the forward speeds of
+    :data:`SPEEDS`, each held for :data:`EPISODE_S`: the gait its footfalls make (the last
+    :data:`CLASSIFY_S`), duty factors, stride frequencies, speed and cost of transport."""
+    rows = []
+    for k, speed in enumerate(SPEEDS):
+        env = _env(agent, round(EPISODE_S / 0.02))
+        ep = Episode(env, seed + k, (speed, 0.0, 0.0), None)
+        while not ep.step(agent):
+            pass
+        steps = len(ep.planar)
+        start = max(0, steps - round(CLASSIFY_S / ep.robot.dt))
+        found = ep.analysis(start, steps)
+        rows.append({
+            "command": speed, "speed": float(np.mean(ep.speed)), "fell": ep.fell,
+            "planar": float(np.mean(ep.planar)), "gait": found["gait"],
+            "duty_factor": found["duty_factor"], "stride_frequency": found["stride_frequency"],
+            "phase_lag": found["phase_lag"], "cost_of_transport": ep.cost_of_transport(),
+        })  # fmt: skip
+        env.close()
+    return rows
 
 
 def switches(agents: dict[str, Any], order: list[str], how: str, seconds: float, seed: int
@@ -260,6 +288,17 @@ def tables(result: dict[str, Any]) -> str:
             cells = [f"{rows[c]['speed']:.2f}, {rows[c]['cost_of_transport']:.2f}"
                      + (" (fell)" if rows[c]["fell"] else "") for c in FORWARD]  # fmt: skip
             lines.append(f"| {name} | {r['gait']} | " + " | ".join(cells) + " |")
+    if result.get("learned"):
+        lines += ["", "| commanded (m/s) | walked (m/s) | gait | duty factor (mean) | stride "
+                  "frequency (Hz, mean) | lags FL, RR, RL (cycles) | CoT | fell |",
+                  "| ---: | ---: | --- | ---: | ---: | --- | ---: | --- |"]  # fmt: skip
+        for r in result["learned"]:
+            lags = ", ".join(f"{x:.2f}" for x in r["phase_lag"][1:])
+            lines.append(
+                f"| {r['command']:.1f} | {r['speed']:.2f} | {r['gait']} | "
+                f"{_mean(r['duty_factor']):.2f} | {_mean(r['stride_frequency']):.2f} | "
+                f"{lags} | {r['cost_of_transport']:.2f} | {'yes' if r['fell'] else 'no'} |"
+            )
     lines += [
         "",
         "| switch | peak rate before -> after (rad/s) | peak jerk before -> after (rad/s^3) | "
@@ -275,6 +314,12 @@ def tables(result: dict[str, Any]) -> str:
             f"{', '.join(r['classified'])} | {'yes' if r['fell'] else 'no'} |"
         )
     return "\n".join(lines)
+
+
+def _mean(values: list[float]) -> float:
+    """The mean of the finite values (nan if none: no leg stepped)."""
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
 
 
 def figure(result: dict[str, Any], path: Path, dt: float = 0.002) -> None:
@@ -317,6 +362,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs"), help="folder of the outputs")
     parser.add_argument("--seconds", type=float, default=4.0, help="of each gait in a switch")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
+    parser.add_argument("--learned", type=Path, help="a run with learned phase shifts "
+                        "(gait=None): which gait it walks at each speed")  # fmt: skip
     args = parser.parse_args(argv)
     try:
         gaits_agent = _agent(args.gaits_run)
@@ -329,6 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         if missing:
             raise ConfigError(f"--twins lacks a run for {missing}")
         twins = {g: _agent(twin_dirs[g]) for g in schedule.gaits}
+        learned = None if args.learned is None else _agent(args.learned)
     except (ConfigError, OSError) as err:
         print(f"benchmarks.gait_command: error: {err}", file=sys.stderr)
         return 2
@@ -344,6 +392,9 @@ def main(argv: list[str] | None = None) -> int:
         switches(same, order, "reset", args.seconds, args.seed),
         switches(twins, order, "swap", args.seconds, args.seed),
     ]
+    if learned is not None:
+        result["learned_run"] = str(args.learned)
+        result["learned"] = by_speed(learned, args.seed)
     print(tables(result))
     args.out.mkdir(parents=True, exist_ok=True)
     figure(result, args.out / "gait_command.png")

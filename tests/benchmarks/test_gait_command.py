@@ -30,10 +30,12 @@ def _train(config: str, run_dir: Path, *sets: str) -> subprocess.Popen:
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, Path]:
     base = tmp_path_factory.mktemp("gait_command")
-    out = {g: base / g for g in ("gaits", "trot", "bound")}
-    # two gaits keep it short: the sequence trot, bound, trot; the three train side by side
+    out = {g: base / g for g in ("gaits", "trot", "bound", "learned")}
+    # two gaits keep it short: the sequence trot, bound, trot; the four train side by side
     jobs = [_train("go1_gaits_cpg", out["gaits"], "env_kwargs.gaits=[trot, bound]")]
     jobs += [_train("go1_prior_raw", out[g], f"env_kwargs.gait={g}") for g in ("trot", "bound")]
+    jobs.append(_train("go1_cpg", out["learned"], "env_id=cpg_env/Go1Foot-v0",
+                       "env_kwargs.gait=null"))  # fmt: skip
     for job in jobs:
         _, err = job.communicate(timeout=120)
         assert job.returncode == 0, err
@@ -75,3 +77,18 @@ def test_the_cli_refuses_missing_twins_and_a_run_without_gaits(runs, tmp_path, c
     assert code == 2 and "not trained with gaits" in err
     code = gait_command.main(["--gaits-run", str(tmp_path / "none"), "--twins", "trot"])
     assert code == 2 and "run directory not found" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_learned_phases_policy_is_analysed_per_speed(runs, monkeypatch):
+    from agents.backends import load_agent
+
+    monkeypatch.setattr(gait_command, "SPEEDS", (0.4, 0.8))
+    monkeypatch.setattr(gait_command, "EPISODE_S", 1.0)
+    rows = gait_command.by_speed(load_agent(runs["learned"]), seed=0)
+    assert [r["command"] for r in rows] == [0.4, 0.8]
+    from agents.gait import GAIT_NAMES
+
+    assert all(r["gait"] in GAIT_NAMES and len(r["duty_factor"]) == 4 for r in rows)
+    text = gait_command.tables({"gaits": [], "twins": [], "switches": [], "learned": rows})
+    assert "| 0.4 |" in text and "| 0.8 |" in text
