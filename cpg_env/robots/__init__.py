@@ -176,6 +176,8 @@ ROBOTS: dict[str, Robot] = {
         Robot("HalfCheetah", "halfcheetah", "cpg_env.robots.half_cheetah:HALF_CHEETAH"),
         Robot("Ant", "ant", "cpg_env.robots.ant:ANT"),
         Robot("Go1", "go1", "cpg_env.robots.go1:GO1", foot_space=True),
+        Robot("Hopper", "hopper", "cpg_env.robots.hopper:HOPPER"),
+        Robot("Walker2d", "walker2d", "cpg_env.robots.walker2d:WALKER2D"),
     )
 }
 

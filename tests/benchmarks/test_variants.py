@@ -24,15 +24,16 @@ def test_variant_resolves_and_builds_its_env(robot, variant):
     config = studies.variant_config(robot, variant, seed=0, total=1000)
     arm, _ = studies.variant_spec(robot, variant)
     # cpg_* changes the CPG arm's config, raw_* the raw arm's; the command-following study's
-    # arms (cmd_*, prior_*) end in theirs, and a raw arm around the prior is a foot-space id
-    # whose action is a joint-target residual; another algorithm's variant ends in its name
+    # arms (cmd_*, prior_*, gaits_*) name theirs among their words (cmd_steer* is the CPG's),
+    # and a raw arm around the prior is a foot-space id whose action is a joint-target
+    # residual; another algorithm's variant ends in its name
     from agents.sb3.algorithms import ALGOS
 
     head, _, algo = variant.rpartition("_")
     if algo in ALGOS and head:
         assert config["algo"] == algo
         variant = head
-    assert variant.startswith(arm) or variant.endswith(f"_{arm}") or variant == "cmd_steer"
+    assert arm in variant.split("_") or variant.startswith("cmd_steer")
     residual = config["env_kwargs"].get("joint_residual") is not None
     assert (config["env_id"].endswith("Raw-v0") or residual) == (arm == "raw")
     env = gym.make(config["env_id"], **config["env_kwargs"])

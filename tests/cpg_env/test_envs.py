@@ -84,7 +84,11 @@ def test_random_rollout_finite_and_inside_space(env_id):
             obs, _ = env.reset()
 
 
-@pytest.mark.parametrize("name, v5", [("Swimmer", "Swimmer-v5"), ("Ant", "Ant-v5")])
+@pytest.mark.parametrize(
+    "name, v5",
+    [("Swimmer", "Swimmer-v5"), ("Ant", "Ant-v5"), ("Hopper", "Hopper-v5"),
+     ("Walker2d", "Walker2d-v5")],
+)  # fmt: skip
 def test_raw_twin_is_the_gymnasium_robot(name, v5):
     twin, ref = gym.make(RAW_TWIN[f"cpg_env/{name}-v0"]), gym.make(v5)
     assert twin.spec.max_episode_steps == ref.spec.max_episode_steps
