@@ -8,8 +8,10 @@ markers).
 The arms (variants of benchmarks/variants.yaml): ``cmd_raw``, the joint-target twin around
 home; ``cmd_steer``, the foot-space CPG with learned step directions; ``prior_raw``, the twin
 as joint-target residuals around the command prior's trot; ``prior_cpg``, the foot-space CPG
-around the prior. Errors and falls are IQMs over seeds of each run's mean over the suite's 29
-episodes, with 95 % stratified bootstrap intervals; P(X better) is the probability of
+around the prior (and the two prior arms' configs before their tuning, log_std -1, trained to
+3M: ``prior_raw_logstd_m1`` and ``prior_cpg_logstd_m1``). Errors and falls are IQMs over
+seeds of each run's mean over the suite's 29 episodes, with 95 % stratified bootstrap
+intervals; P(X better) is the probability of
 improvement on the planar error (lower is better), rliable's, with its interval. The
 references: the prior open loop (action 0 of ``prior_cpg``, and of ``prior_raw``: the same
 trajectory) and standing at home (action 0 of the twin), on the same suite. Smoothness and
@@ -48,6 +50,12 @@ ARMS = {
     "prior_raw": "prior + joint residuals",
     "prior_cpg": "prior + foot-space CPG",
 }
+# The prior arms' configs before their tuning (log_std -1), whose runs went on to 3M.
+EARLIER = {
+    "prior_raw_logstd_m1": "prior + joint residuals, log_std -1",
+    "prior_cpg_logstd_m1": "prior + foot-space CPG, log_std -1",
+}
+SHOWN = {**ARMS, **EARLIER}
 SEEDS = range(10)
 TARGET = 0.25  # m/s of planar error: "follows its commands"
 LONG_RUN = 3_000_000  # the best CPG arm and the best twin trained on to here
@@ -61,7 +69,7 @@ REFERENCES = {
 def runs(out: Path) -> dict[str, dict[int, dict[int, dict[str, Any]]]]:
     """``{variant: {seed: {checkpoint: record}}}`` of the current configs."""
     found: dict[str, dict[int, dict[int, dict[str, Any]]]] = {}
-    for variant in ARMS:
+    for variant in SHOWN:
         sha = config_sha(variant_config("go1", variant, 0, 1))
         per_seed: dict[int, dict[int, dict[str, Any]]] = {}
         for seed in SEEDS:
@@ -117,24 +125,24 @@ def tables(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
     lines = []
     for key, what in ((LIN, "planar velocity error (m/s)"), (YAW, "yaw-rate error (rad/s)")):
         lines += [
-            "| steps | " + " | ".join(f"{name}: {what}" for name in ARMS.values()) + " |",
-            "| ---: " * (len(ARMS) + 1) + "|",
+            "| steps | " + " | ".join(f"{name}: {what}" for name in SHOWN.values()) + " |",
+            "| ---: " * (len(SHOWN) + 1) + "|",
         ]
         for step in steps:
-            cells = [_cell(at(found[v], step), key) for v in ARMS]
-            counts = {len(at(found[v], step)) for v in ARMS} - {0}
-            n = f" (n={'/'.join(str(len(at(found[v], step))) for v in ARMS)})" if counts else ""
+            cells = [_cell(at(found[v], step), key) for v in SHOWN]
+            counts = {len(at(found[v], step)) for v in SHOWN} - {0}
+            n = f" (n={'/'.join(str(len(at(found[v], step))) for v in SHOWN)})" if counts else ""
             lines.append(f"| {step:,}{n} | " + " | ".join(cells) + " |")
         for name, ref in refs.items():
-            lines.append(f"| {name} | " + " | ".join([f"{ref[key]:.3f}"] * len(ARMS)) + " |")
+            lines.append(f"| {name} | " + " | ".join([f"{ref[key]:.3f}"] * len(SHOWN)) + " |")
         lines.append("")
     lines += [
-        "| steps | " + " | ".join(f"{name}: Sm, jerk, CoT" for name in ARMS.values()) + " |",
-        "| ---: " * (len(ARMS) + 1) + "|",
+        "| steps | " + " | ".join(f"{name}: Sm, jerk, CoT" for name in SHOWN.values()) + " |",
+        "| ---: " * (len(SHOWN) + 1) + "|",
     ]
     for step in steps:
         cells = []
-        for v in ARMS:
+        for v in SHOWN:
             records = at(found[v], step)
             cells.append(", ".join(
                 f"{iqm_ci(np.array([r[k] for r in records]))[0]:{fmt}}"
@@ -144,12 +152,12 @@ def tables(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
         lines.append(f"| {step:,} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "| steps | " + " | ".join(f"{name}: fallen, return" for name in ARMS.values()) + " |",
-        "| ---: " * (len(ARMS) + 1) + "|",
+        "| steps | " + " | ".join(f"{name}: fallen, return" for name in SHOWN.values()) + " |",
+        "| ---: " * (len(SHOWN) + 1) + "|",
     ]
     for step in steps:
         cells = []
-        for v in ARMS:
+        for v in SHOWN:
             records = at(found[v], step)
             fallen, ret = _cell(records, "fall_rate", 100, ".1f"), _cell(records, "mean_return")
             cells.append(f"{fallen} %, {ret}" if records else "")
@@ -163,7 +171,7 @@ def reach_table(found: dict[str, dict[int, dict[int, dict[str, Any]]]]) -> str:
         "time per seed (s) |",
         "| --- | ---: | --- | --- |",
     ]
-    for v, name in ARMS.items():
+    for v, name in SHOWN.items():
         reached = [first_reached(by) for by in found[v].values()]
         if not reached:
             continue
@@ -206,10 +214,11 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
     long = LONG_RUN
-    if at(cpg, long) or at(raw, long):
+    longest = {v: v if at(found[v], long) else f"{v}_logstd_m1" for v in ("prior_cpg", "prior_raw")}
+    if any(at(found.get(v, {}), long) for v in longest.values()):
         cells = []
-        for v in ("prior_cpg", "prior_raw"):
-            records = at(found[v], long)
+        for v in longest.values():
+            records = at(found.get(v, {}), long)
             if records:
                 lin, yaw, falls = (iqm_ci(np.array([r[k] for r in records]))[0]
                                    for k in (LIN, YAW, "fall_rate"))  # fmt: skip
@@ -261,7 +270,7 @@ def figure(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
     keys = ((LIN, "planar velocity error (m/s)", 1.0), (YAW, "yaw-rate error (rad/s)", 1.0),
             ("fall_rate", "episodes fallen (%)", 100.0))  # fmt: skip
     for ax, (key, label, scale) in zip(axes, keys, strict=True):
-        for k, (v, name) in enumerate(ARMS.items()):
+        for k, (v, name) in enumerate(SHOWN.items()):
             steps = sorted({s for by in found[v].values() for s in by})
             if not steps:
                 continue
@@ -287,16 +296,17 @@ def figure(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
 
 
 def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
-    """The README's table: every arm at 1M, the two prior arms at 3M (IQM over seeds), and
-    the references."""
+    """The README's table: every arm at 1M, the prior arms at 3M (IQM over seeds), and the
+    references."""
     lines = [
         "| arm (suite) | steps | seeds | planar error (m/s) | yaw-rate error (rad/s) | "
         "fallen | Sm of the forces |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    rows = [(v, 1_000_000) for v in ARMS] + [(v, LONG_RUN) for v in ("prior_cpg", "prior_raw")]
+    rows = [(v, 1_000_000) for v in SHOWN]
+    rows += [(v, LONG_RUN) for v in ("prior_cpg", "prior_raw", *EARLIER)]
     for v, step in rows:
-        name = ARMS[v]
+        name = SHOWN[v]
         records = at(found[v], step)
         if not records:
             continue

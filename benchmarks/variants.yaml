@@ -181,22 +181,29 @@ go1:
   prior_raw_crossq: {arm: raw, config: go1_prior_raw_crossq, suite: true}
   prior_cpg_crossq: {arm: cpg, config: go1_prior_cpg_crossq, suite: true}
   # Tuning trials of the two prior arms (seed 100, scored on the command suite at 200k and
-  # 1M, the budget of the arm's targets): the same two changes for each, half the initial
-  # action noise (log_std -2) and twice the authority of the action (the CPG arm's half-step
-  # corrections +-8 cm instead of 4, the twin's residuals 1 rad per unit instead of 0.5).
-  prior_cpg_base: {arm: cpg, config: go1_prior_cpg, suite: true}
-  prior_raw_base: {arm: raw, config: go1_prior_raw, suite: true}
+  # 1M, the budget of the arm's targets): the config of the day (base, log_std -1) and the
+  # same two changes for each, the initial action noise down (log_std -2) and twice the
+  # authority of the action (the CPG arm's half-step corrections +-8 cm instead of 4, the
+  # twin's residuals 1 rad per unit instead of 0.5). log_std -2 did best for both and is
+  # their config now; the trials state log_std -1 where it ran.
+  prior_cpg_base: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  prior_raw_base: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
   prior_cpg_logstd_m2: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
   prior_raw_logstd_m2: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
-  prior_cpg_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.08}"]}
-  prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.joint_residual=1.0]}
+  prior_cpg_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, "env_kwargs.command_prior={correction_step: 0.08}"]}
+  prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.joint_residual=1.0]}
+  # The two prior arms' configs until those trials (log_std -1): their benchmark results
+  # (seeds 1-3 to 3M) are kept under these names.
+  prior_cpg_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  prior_raw_logstd_m1: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
   # The gait as part of the command (docs/gaits.md): the foot-space CPG around the prior, its
   # gait (trot, walk or bound) drawn at reset and redrawn every 5 s on average; and the twin
   # around the prior in walk and in bound (with prior_raw's trot, the per-gait joint-target
-  # policies that a gait switch can swap between).
+  # policies that a gait switch can swap between; log_std -1, as the trot twin's run of
+  # prior_raw_logstd_m1).
   gaits_cpg: {arm: cpg, config: go1_gaits_cpg, suite: true}
-  prior_raw_walk: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.gait=walk]}
-  prior_raw_bound: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.gait=bound]}
+  prior_raw_walk: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.gait=walk]}
+  prior_raw_bound: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.gait=bound]}
   # The steering foot-space arm with its phase shifts learned too (gait=None): does a policy
   # change gait with speed by itself (docs/gaits.md)?
   cmd_steer_phases:

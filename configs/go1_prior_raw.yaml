@@ -2,7 +2,11 @@
 # observation and prior, whose open-loop trot (the prior's foot targets through the same IK) the
 # action changes by joint-target residuals, 0.5 rad per unit action (Playground's action
 # scale, as the plain twin's), instead of by the CPG's inputs. It separates what the prior
-# gives from what the CPG's action space gives. The same PPO settings, untuned.
+# gives from what the CPG's action space gives. The same PPO settings, with the initial action
+# noise tuned as the CPG arm's: of three trials (seed 100, the command suite at 200k) log_std
+# -2 did best, planar error 0.178 m/s against 0.294 for log_std -1 and 0.597 for residuals of
+# 1 rad per unit (0.119 against 0.127 at 1M). The results of log_std -1 are variant
+# prior_raw_logstd_m1.
 env_id: cpg_env/Go1Foot-v0
 env_kwargs:
   gait: trot
@@ -27,5 +31,5 @@ ppo:
   ent_coef: 0.0
   max_grad_norm: 1.0
   policy_kwargs:
-    log_std_init: -1
+    log_std_init: -2
     net_arch: {pi: [256, 128], vf: [256, 128]}

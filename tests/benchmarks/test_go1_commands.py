@@ -57,7 +57,7 @@ def test_first_reached_and_the_targets_verdicts(tmp_path):
     reach = go1_commands.reach_table(found)
     assert "| prior + joint residuals | 1 of 2 | 500,000, not reached | 500, - |" in reach
     tables = go1_commands.tables(found, {})
-    assert "| 1,000,000 (n=0/0/0/2) |" in tables
+    assert "| 1,000,000 (n=0/0/0/2/0/0) |" in tables  # the four arms, then the earlier configs
 
 
 def test_records_of_another_config_are_left_out(tmp_path):
