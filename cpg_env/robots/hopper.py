@@ -135,9 +135,6 @@ class PlanarTask(V5Task):
 class HopperEnv(PerStepCommandsMixin, PlanarSettingsMixin, hopper_v5.HopperEnv):
     """Hopper-v5 exactly, stepping one command per physics step when a CPG drives it."""
 
-    #: the foot (agents.gait reads its floor contact)
-    foot_geoms = ("foot_geom",)
-
 
 class HopperRawEnv(ActuatorForceInfoMixin, HopperEnv):
     """The raw twin: :class:`HopperEnv` with ``info["actuator_force"]``."""

@@ -40,9 +40,6 @@ COUPLING = [(0, 3), (0, 1), (1, 2), (3, 4), (4, 5)]
 class Walker2dEnv(PerStepCommandsMixin, PlanarSettingsMixin, walker2d_v5.Walker2dEnv):
     """Walker2d-v5 exactly, stepping one command per physics step when a CPG drives it."""
 
-    #: the feet, right then left (agents.gait reads their floor contacts)
-    foot_geoms = ("foot_geom", "foot_left_geom")
-
 
 class Walker2dRawEnv(ActuatorForceInfoMixin, Walker2dEnv):
     """The raw twin: :class:`Walker2dEnv` with ``info["actuator_force"]``."""
