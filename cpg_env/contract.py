@@ -49,6 +49,8 @@ BLOCK_UNITS = {
     "amplitude_rate": "amplitude rates, scaled (the controller's own state)",
     "offset_rate": "offset rates, scaled (the controller's own state)",
     "step_direction": "each leg's step direction psi, rad (the controller's own state)",
+    "gait_command": "one-hot of the commanded gait, in the order of the layer's "
+    "gait_command.gaits (the controller's own state: Controller.set_gait)",
 }
 
 
@@ -292,7 +294,14 @@ def _foot_layer(layer: FootSpaceCPG) -> dict[str, Any]:
         "prior": None,
         "joint_residual": layer.residual_scale,
         "action_blocks": _action_blocks(layer._layout),  # noqa: SLF001  the blocks' ranges
+        "gait_command": None,
     }
+    schedule = layer.gait_schedule
+    if schedule is not None:  # each gait's phase shifts on the legs' coupling, and its phases
+        out["gait_command"] = {
+            "gaits": list(schedule.gaits), "shifts": _floats(schedule.base),
+            "patterns": _floats(schedule.patterns),
+        }  # fmt: skip
     if prior is not None:
         out["prior"] = {
             "frequency": prior.frequency, "step_forward": prior.step_forward,
@@ -334,11 +343,6 @@ def deploy_contract(env: gym.Env) -> dict[str, Any]:
     if isinstance(layer, CPGAction):
         part = _joint_layer(layer)
     elif isinstance(layer, FootSpaceCPG):
-        if layer.gait_schedule is not None:
-            raise ValueError(
-                "the deploy contract has no gait command yet: this env was made with gaits="
-                f"{list(layer.gait_schedule.gaits)}; export a policy trained with one gait"
-            )
         part = _foot_layer(layer)
     else:
         part = _raw_layer(robot, n_actions)

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cpg_env.cpg import CPG
+from cpg_env.cpg import CPG, nearest_shifts
 from cpg_env.foot_trajectory import CommandPrior, FootTrajectory, foot_features, prior_inputs
 from cpg_env.legs import LegGeometry, Legs
 
@@ -170,6 +170,32 @@ class _FootCPG:
             self.prior_dp = _array(p["phase_shifts"])
         self.frame_skip = frame_skip
         self.commands = np.zeros((frame_skip, nu))
+        #: the gait command (None without one): the gaits, each one's shifts and phases
+        self.gait_command = spec.get("gait_command")
+        self.gait_index = 0
+        if self.gait_command is not None:
+            self.gait_index = self.gait_command["gaits"].index(spec["gait"])
+            self._base = _array(self.gait_command["shifts"])
+            self._patterns = _array(self.gait_command["patterns"])
+
+    def set_gait(self, gait: str) -> None:
+        """Switch to ``gait`` from the next step, as the env's ``set_gait`` does."""
+        if self.gait_command is None:
+            raise DeployError("this contract's layer has no gait command (it was exported "
+                              "without gaits)")  # fmt: skip
+        gaits = self.gait_command["gaits"]
+        if gait not in gaits:
+            raise DeployError(f"gait must be one of {gaits}, got {gait!r}")
+        self.gait_index = gaits.index(gait)
+        where = self.cpg.input_slices["dp"]
+        self._use_shifts(nearest_shifts(self._base[self.gait_index], self.u0[where]))
+
+    def _use_shifts(self, dp: FloatArray) -> None:
+        where = self.cpg.input_slices["dp"]
+        self.u0[where] = dp
+        self.u_reset[where] = dp
+        if self.prior is not None:
+            self.prior_dp = dp.copy()
 
     def _prior_inputs(self, command: FloatArray, action: FloatArray | None) -> FloatArray:
         assert self.prior is not None
@@ -178,6 +204,10 @@ class _FootCPG:
         return prior_inputs(self.prior, step, self.prior_dp, command[None], corrections)[0]
 
     def reset(self, phase: FloatArray | None, rng: np.random.Generator, command: Any) -> None:
+        if self.gait_command is not None:  # an episode starts at its gait's own shifts
+            self._use_shifts(self._base[self.gait_index].copy())
+            if phase is None:
+                phase = self._patterns[self.gait_index] + rng.uniform(0.0, 2.0 * np.pi)
         phase = _draw_phase(self.init_phase, self.n, rng) if phase is None else phase
         if self.prior is None:
             self.cpg.set_inputs(self.u_reset, validate=False)
@@ -188,7 +218,10 @@ class _FootCPG:
         self.cpg.reset(phase)
 
     def features(self) -> FloatArray:
-        return foot_features(self.cpg.state[0], self.feature_scale, self.steers)
+        out = foot_features(self.cpg.state[0], self.feature_scale, self.steers)
+        if self.gait_command is None:
+            return out
+        return np.concatenate([out, np.eye(len(self._base))[self.gait_index]])
 
     def targets(self, action: FloatArray, command: Any) -> FloatArray:
         a = np.minimum(np.maximum(action, -1.0), 1.0)
@@ -243,7 +276,9 @@ class Controller:
     "robot"`` blocks); the result is ``(frame_skip, nu)``, the target of every physics step
     in actuator order. :meth:`reset` starts an episode (the CPG's phases drawn by the env's rule
     from ``seed``, or given). ``observation`` and ``action`` hold the last step's network input
-    and output.
+    and output. A layer exported with a gait command (``gaits``) starts in the gait it ran at
+    export; :meth:`set_gait` switches it, as the env's ``set_gait``, and the observation's
+    one-hot follows.
 
     A mismatch (an unknown contract version, a changed model or policy file, an observation of
     the wrong size, a non-finite one) raises :class:`DeployError` with one line.
@@ -316,6 +351,13 @@ class Controller:
         oscillator) or drawn by the env's rule from ``seed``."""
         arr = None if phase is None else np.asarray(phase, dtype=np.float64).copy()
         self._pending = (arr, np.random.default_rng(seed))
+
+    def set_gait(self, gait: str) -> None:
+        """Command ``gait`` (one of the contract's ``layer.gait_command.gaits``) from the next
+        :meth:`step` on, held across resets; a layer without a gait command raises."""
+        if not isinstance(self.layer, _FootCPG):
+            raise DeployError("this contract's layer has no gait command")
+        self.layer.set_gait(gait)
 
     def act(self, observation: FloatArray) -> FloatArray:
         """The network's action ``(k,)`` of a full observation ``(observation.size,)``."""

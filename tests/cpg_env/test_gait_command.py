@@ -238,8 +238,34 @@ def test_vector_env_is_the_single_env_bit_for_bit(kwargs):
     assert switches >= 3 and resets >= 3
 
 
-def test_the_deploy_contract_refuses_a_gait_command_in_one_line():
-    from cpg_env.contract import deploy_contract
+def test_the_controller_follows_a_gait_command_and_its_switches(tmp_path):
+    """The deploy runtime, told the same gaits as the env, gives its observation (one-hot
+    included) and servo targets, through a switch and a reset."""
+    from agents.export import write_export
+    from cpg_env.deploy import Controller, DeployError
+    from tests.cpg_env.test_deploy import random_mlp
 
-    with pytest.raises(ValueError, match="no gait command yet.*trot"):
-        deploy_contract(gym.make(ENV_ID, **WITH_GAITS))
+    env = gym.make(ENV_ID, max_episode_steps=40, **{**WITH_GAITS, "gait_interval": None})
+    write_export(env, random_mlp(env), tmp_path)
+    controller = Controller(tmp_path)
+    foot, k = layer(env), controller.robot_size
+    obs, info = env.reset(seed=1, options={"gait": "pace"})
+    controller.set_gait("pace")
+    controller.reset(phase=info["cpg_state"][:4])
+    worst_obs = worst_target = 0.0
+    for t in range(60):
+        if t in (10, 45):  # a switch mid-episode, and one after the reset at 40
+            env.get_wrapper_attr("set_gait")("bound" if t == 10 else "trot")
+            controller.set_gait("bound" if t == 10 else "trot")
+            obs = np.array(obs)
+            obs[-3:] = foot.gait_schedule.one_hot()[0]
+        targets = controller.step(obs[:k])
+        worst_obs = max(worst_obs, np.abs(controller.observation - obs).max())
+        obs, _, terminated, truncated, info = env.step(controller.action.astype(np.float32))
+        worst_target = max(worst_target, np.abs(targets - foot._commands).max())
+        if terminated or truncated:
+            obs, info = env.reset(seed=7, options={"gait": "bound"})
+            controller.reset(phase=info["cpg_state"][:4])
+    assert worst_obs <= 1e-12 and worst_target <= 1e-9
+    with pytest.raises(DeployError, match="one of"):
+        controller.set_gait("walk")
