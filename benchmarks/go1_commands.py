@@ -56,6 +56,12 @@ EARLIER = {
     "prior_cpg_logstd_m1": "prior + foot-space CPG, log_std -1",
 }
 SHOWN = {**ARMS, **EARLIER}
+TUNING_TEXT = (
+    "Under the protocol of [benchmarks.md](benchmarks.md): the same trials for both prior "
+    "arms, seed 100 (not a benchmark seed), each scored on the command suite (planar error "
+    "m/s, yaw-rate error rad/s, falls) at 200k and at 1M; the best at 200k became the arm's "
+    "config. log_std -1 was the config of the day (`prior_*_base`)."
+)
 SEEDS = range(10)
 TARGET = 0.25  # m/s of planar error: "follows its commands"
 LONG_RUN = 3_000_000  # the best CPG arm and the best twin trained on to here
@@ -249,6 +255,29 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
     return "\n".join(out)
 
 
+def tuning_table(out: Path) -> str:
+    """The prior arms' tuning trials (results/tuning.jsonl, scored on the suite), per budget."""
+    trials = [r for r in read_results(out / "tuning.jsonl")
+              if r["robot"] == "go1" and r["variant"].startswith("prior_")
+              and LIN in r]  # fmt: skip
+    if not trials:
+        return ""
+    budgets = sorted({int(r["budget"]) for r in trials})
+    lines = [
+        "| arm | trial | changed | " + " | ".join(
+            f"{b // 1000:,}k: planar, yaw, falls" for b in budgets) + " |",
+        "| --- | --- | --- |" + " ---: |" * len(budgets),
+    ]  # fmt: skip
+    for variant in dict.fromkeys(r["variant"] for r in trials):
+        rows = {int(r["budget"]): r for r in trials if r["variant"] == variant}
+        first = next(iter(rows.values()))
+        changed = ", ".join(f"`{c}`" for c in first["changed"]) or "(the config of the day)"
+        cells = [f"{rows[b][LIN]:.3f}, {rows[b][YAW]:.3f}, {100 * rows[b]['fall_rate']:.0f} %"
+                 if b in rows else "" for b in budgets]  # fmt: skip
+        lines.append(f"| {first['arm']} | {variant} | {changed} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _median_reach(steps: list[int]) -> float:
     """The median first checkpoint over seeds, a seed that never reached counting as inf."""
     return float(np.median([s if s else np.inf for s in steps])) if steps else np.inf
@@ -329,10 +358,16 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     args = parser.parse_args(argv)
     found, refs = runs(args.out), references(args.out)
-    body = "\n\n".join([
+    parts = [
         "![command tracking of the four arms](go1_commands.png)",
-        tables(found, refs), reach_table(found), targets(found, refs),
-    ])  # fmt: skip
+        tables(found, refs),
+        reach_table(found),
+        targets(found, refs),
+    ]
+    tuning = tuning_table(args.out)
+    if tuning:
+        parts += ["#### Tuning the prior arms", TUNING_TEXT, tuning]
+    body = "\n\n".join(parts)
     docs = writes_docs(args.out)
     figure(found, refs, (ROOT / "docs" if docs else args.out) / "go1_commands.png")
     if docs:

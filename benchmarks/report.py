@@ -406,7 +406,10 @@ def ablation_section(out: Path) -> list[str]:
 
 def tuning_section(out: Path) -> list[str]:
     """How many trials each arm got, and the best, from results/tuning.jsonl."""
-    trials = read_results(out / "tuning.jsonl")
+    # The command-following arms are scored on the command suite, not by return: their trials
+    # are docs/go1.md's.
+    trials = [r for r in read_results(out / "tuning.jsonl")
+              if "mean_tracking_error_lin_vel" not in r]  # fmt: skip
     if not trials:
         return []
     lines = [
@@ -414,7 +417,9 @@ def tuning_section(out: Path) -> list[str]:
         "",
         "Every trial, both arms, is a line of "
         "[benchmarks/results/tuning.jsonl](../benchmarks/results/tuning.jsonl) (robot, arm, "
-        "variant, changed keys, budget, seed, return, how it was evaluated).",
+        "variant, changed keys, budget, seed, return, how it was evaluated). The Go1's "
+        "command-following arms are scored on the command suite instead: their trials are in "
+        "[go1.md](go1.md#tuning-the-prior-arms).",
         "",
         "| robot | arm | trials | best trial | its return | budget |",
         "| --- | --- | ---: | --- | ---: | ---: |",
