@@ -125,6 +125,7 @@ def test_observation_ends_with_the_live_gait_one_hot():
     assert changes >= 3 and seen == {0, 1, 2}
 
 
+@pytest.mark.slow  # Gymnasium's and SB3's checkers, 6 s
 def test_checkers_pass():
     env = gym.make(ENV_ID, **WITH_GAITS)
     gym_check_env(env.unwrapped, skip_render_check=True)
@@ -196,6 +197,7 @@ def test_a_restored_env_continues_bit_for_bit():
     assert layer(twin).gait == layer(env).gait
 
 
+@pytest.mark.slow  # 160 steps of three envs, twice
 @pytest.mark.parametrize(
     "kwargs",
     # the plain arm redraws about every other step: one due in an autoreset step, where the
