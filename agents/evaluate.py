@@ -165,7 +165,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--commands", metavar="'VX,VY,WZ@T; ...'", help="a commanded robot (the Go1): play this "
         "command sequence instead of the task's commands (m/s, m/s, rad/s from T s; the first "
-        "from 0), in every episode, the video's and the plot's too",
+        "from 0; a fourth field 'VX,VY,WZ,GAIT@T' switches a CPG arm's gait there), in every "
+        "episode, the video's and the plot's too",
     )  # fmt: skip
     parser.add_argument(
         "--suite", action="store_true", help="a commanded robot: evaluate on the command suite "
