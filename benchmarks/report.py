@@ -39,8 +39,12 @@ MARK_START, MARK_END = "<!-- learning:start -->", "<!-- learning:end -->"
 SUMMARY_START, SUMMARY_END = "<!-- summary:start -->", "<!-- summary:end -->"
 # Published raw PPO returns at 1M steps the raw arms must reach (mean over seeds): RL
 # Baselines3 Zoo's PPO on Swimmer-v3, HalfCheetah-v3 and Ant-v3 (rounded down, as the evidence
-# standard of docs/benchmarks.md states). Swimmer5 has none; the Swimmer's number applies.
-PUBLISHED_RAW_1M = {"swimmer": 280.0, "swimmer5": 280.0, "halfcheetah": 5000.0, "ant": 1300.0}
+# standard of docs/benchmarks.md states), and on Hopper-v3 (2410) and Walker2d-v3 (3479).
+# Swimmer5 has none; the Swimmer's number applies.
+PUBLISHED_RAW_1M = {
+    "swimmer": 280.0, "swimmer5": 280.0, "halfcheetah": 5000.0, "ant": 1300.0,
+    "hopper": 2400.0, "walker2d": 3400.0,
+}  # fmt: skip
 
 
 def load_scores(
@@ -152,6 +156,8 @@ def robot_section(
     curves = {arm: load_scores(out, robot, arm) for arm in ARMS}
     steps = sorted(set(curves["cpg"]) | set(curves["raw"]))
     lines = [f"### {spec.env_id} against `{spec.raw_env_id}`", ""]
+    if not steps:  # a robot whose study has not run: said so, no empty table
+        return [*lines, "No benchmark runs yet.", ""], {"iqm": {}, "wins": [], "losses": []}
     lines += [
         "| steps | CPG IQM [95% CI] | raw IQM [95% CI] | P(CPG > raw) [95% CI] | verdict |",
         "| ---: | ---: | ---: | ---: | --- |",
@@ -469,6 +475,8 @@ def report(out: Path, figures: Path) -> tuple[str, str]:
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for robot, s in rows:
+        if not s["iqm"]:
+            continue  # no runs yet: docs/benchmarks.md says so under its heading
 
         def at(step: int, i: int, s: dict[str, Any] = s) -> str:
             return f"{s['iqm'][step][i]:.0f}" if step in s["iqm"] else "(not run)"
