@@ -32,7 +32,8 @@ From the servo targets of every physics step (2 ms): the peak target rate ``max 
 second before it, the worst switch kept (``per_switch``: each switch's rate and jerk before
 and after); falls; the planar error over the sequence; the gait
 classified in the last 2 s before each switch. Writes ``gait_command.json`` and
-``gait_command.png`` (the front-right thigh's target around the first switch) into ``--out``.
+``gait_command.png`` (the front-right and rear-right thighs' targets around the first switch)
+into ``--out``.
 """
 
 from __future__ import annotations
@@ -262,7 +263,7 @@ def switches(agents: dict[str, Any], order: list[str], how: str, seconds: float,
         "jerk_before": max((b[1] for b in before), default=float("nan")),
         "jerk_after": max((a[1] for a in after), default=float("nan")),
         "per_switch": [[*b, *a] for b, a in zip(before, after, strict=True)],
-        "trace": q[cut - window // 2 : cut + window, 1].round(4).tolist(),  # the FR thigh
+        "trace": q[cut - window // 2 : cut + window][:, [1, 7]].round(4).tolist(),  # FR, RR thighs
     }  # fmt: skip
 
 
@@ -328,18 +329,20 @@ def figure(result: dict[str, Any], path: Path, dt: float = 0.002) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 3.4))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.4))
     styles = {"coupled": "-", "reset": "--", "swap": ":"}
-    for r in result["switches"]:
-        trace = np.asarray(r["trace"])
-        t = (np.arange(len(trace)) - len(trace) / 3) * dt
-        ax.plot(t, trace, styles[r["how"]], lw=1.2, label=r["how"])
-    ax.axvline(0.0, color="k", lw=0.8)
     order = result["switches"][0]["order"]
-    ax.set_title(f"{order[0]} to {order[1]} at t = 0, 0.4 m/s forward: front-right thigh target")
-    ax.set_xlabel("time from the switch (s)")
-    ax.set_ylabel("servo target (rad)")
-    ax.legend(fontsize=8)
+    # the reset keeps the front-right leg's phase: its jumps are in the other legs
+    for ax, (leg, column) in zip(axes, (("front-right", 0), ("rear-right", 1)), strict=True):
+        for r in result["switches"]:
+            trace = np.asarray(r["trace"])[:, column]
+            t = (np.arange(len(trace)) - len(trace) / 3) * dt
+            ax.plot(t, trace, styles[r["how"]], lw=1.2, label=r["how"])
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_title(f"{order[0]} to {order[1]} at t = 0, 0.4 m/s: {leg} thigh target")
+        ax.set_xlabel("time from the switch (s)")
+        ax.set_ylabel("servo target (rad)")
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
