@@ -64,10 +64,12 @@ def test_cleanrl_ppo_bad_env_id_is_one_line():
         timeout=120,
     )
     assert done.returncode == 2 and done.stdout == ""
-    assert done.stderr.strip().splitlines() == [
+    # one line: ours, then Gymnasium's reason (which may suggest a registered name)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
         "cleanrl_ppo.py: error: cannot make --env-id 'cpg_env:cpg_env/Nope-v0': "
         "Environment `Nope` doesn't exist in namespace cpg_env."
-    ]
+    )
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])

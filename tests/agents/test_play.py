@@ -196,4 +196,4 @@ def test_a_real_viewer_takes_keys_changes_the_command_and_shows_the_robot(xvfb, 
         assert robot_share(corner) < 0.02, robot_share(corner)
     finally:
         play.kill()
-        play.wait(timeout=10)
+        play.wait(timeout=60)  # a killed viewer under Xvfb can take a while to go on a busy machine
