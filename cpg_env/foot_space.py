@@ -490,6 +490,13 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             return np.concatenate([obs, self.features(state)])
         return np.concatenate([obs, self.features(state), self.gait_schedule.one_hot()[0]])
 
+    def _follow_schedule(self) -> None:
+        """Run the gait command's live gait: its name and target phase shifts."""
+        schedule = self.gait_schedule
+        assert schedule is not None
+        self.gait = schedule.gaits[schedule.index[0]]
+        self._use_shifts(schedule.shifts[0])
+
     def _use_shifts(self, dp: FloatArray) -> None:
         """Make ``dp`` the CPG's target phase shifts (the live gait's) from the next step."""
         where = self.cpg.input_slices["dp"]
@@ -520,8 +527,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         if schedule is not None:
             info["gait"] = int(schedule.index[0])  # the gait this step ran
             if schedule.tick([self.env.unwrapped.np_random]).size:
-                self._use_shifts(schedule.shifts[0])
-                self.gait = schedule.gaits[schedule.index[0]]
+                self._follow_schedule()
         info["ik_projected"] = projected
         info["foot_target"] = self._targets
         info["actuator_force"] = self._forces.copy()
@@ -549,8 +555,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             if held is not None:  # drawn all the same: the streams stay aligned
                 index, interval = held, HOLD
             schedule.reset([0], [index], [interval])
-            self._use_shifts(schedule.shifts[0])
-            self.gait = schedule.gaits[index]
+            self._follow_schedule()
             info["gait"] = index
         phase = self.draw_phase(self.np_random, index)
         if self.prior is None:
@@ -593,8 +598,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         schedule = self.gait_schedule
         if schedule is not None:
             schedule.load_state_arrays({k[5:]: v for k, v in arrays.items() if k[:5] == "gait."})
-            self._use_shifts(schedule.shifts[0])
-            self.gait = schedule.gaits[schedule.index[0]]
+            self._follow_schedule()
 
     def set_gait(self, gait: str) -> None:
         """Switch to the phase pattern ``gait`` of :data:`GAITS` from the next step on.
@@ -629,8 +633,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         schedule = self.gait_schedule
         if schedule is not None:
             schedule.switch(0, schedule.position(gait), hold=True)
-            self._use_shifts(schedule.shifts[0])
-            self.gait = gait
+            self._follow_schedule()
             return
         if not isinstance(gait, str) or gait not in GAITS:
             raise ValueError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")

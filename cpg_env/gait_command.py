@@ -73,6 +73,7 @@ class GaitSchedule:
             and np.isfinite(interval) and interval > 0
         ):  # fmt: skip
             raise ValueError(f"gait_interval must be a number > 0 (s) or None, got {interval!r}")
+        self._settings = (names, patterns, coupling, interval, control_dt)
         self.gaits = tuple(names)
         self.interval = None if interval is None else float(interval)
         self.control_dt = float(control_dt)
@@ -86,6 +87,10 @@ class GaitSchedule:
         #: each env's target phase shifts ``(N, m)`` (the base ones up to multiples of 2 pi)
         self.shifts = np.repeat(self.base[:1], n, axis=0)
         self._eye = np.eye(len(names))
+
+    def resized(self, num_envs: int) -> GaitSchedule:
+        """A schedule of the same settings for ``num_envs`` envs (the vector env's)."""
+        return GaitSchedule(*self._settings, num_envs=num_envs)
 
     # ------------------------------------------------------------------ draws
     def position(self, gait: str) -> int:

@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 
 from cpg_env.action_map import force_cost
 from cpg_env.cpg import BatchCPG
-from cpg_env.foot_trajectory import GAITS, LEG_COUPLING
 from cpg_env.gait_command import GaitSchedule
 from cpg_env.physics import FloatArray, IntArray, MujocoBatchBackend, PhysicsBackend
 from cpg_env.robots import ROBOTS, Robot, make_cpg, make_foot, make_raw
@@ -506,9 +505,7 @@ class FootSpaceVectorEnv(RobotVectorEnv):
         #: each env's gait command (None without the layer's ``gaits``)
         self.gait_schedule: GaitSchedule | None = None
         if layer.gait_schedule is not None:
-            s = layer.gait_schedule
-            self.gait_schedule = GaitSchedule(s.gaits, GAITS, LEG_COUPLING, s.interval,
-                                              s.control_dt, self.num_envs)  # fmt: skip
+            self.gait_schedule = layer.gait_schedule.resized(self.num_envs)
         self._gait_pending: list[tuple[int, int]] = []
         self._dp = single.input_slices["dp"]
         self._inputs = np.broadcast_to(layer.u_reset, (self.num_envs, layer.u0.size)).copy()
