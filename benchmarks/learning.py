@@ -110,6 +110,12 @@ def run_job(robot: str, variant: str, seed: int, checkpoints: list[int], out: Pa
         else:
             config["total_timesteps"] = checkpoint
             summary = backend_of(config).start(config, run_dir, RunOptions(progress_bar=False))
+        if summary["interrupted"]:
+            # Stopped short of the checkpoint (SIGTERM, Ctrl-C): its model is not the
+            # checkpoint's; the next start resumes it from its snapshot.
+            print(f"{robot} {variant} s{seed}: interrupted at {summary['timesteps']} steps, "
+                  f"before {checkpoint}; not evaluated", flush=True)  # fmt: skip
+            raise SystemExit(1)
         if summary["timesteps"] > checkpoint + summary["rollout_steps"]:
             print(f"{robot} {variant} s{seed}: run is past {checkpoint}; skipped", flush=True)
             continue

@@ -119,6 +119,24 @@ def test_run_dirs_that_cannot_be_continued_are_moved_aside(tmp_path):
     assert left == ["empty", "interrupted*", "ok", "old*"]
 
 
+def test_a_segment_stopped_short_of_its_checkpoint_is_not_recorded(tmp_path, monkeypatch):
+    """A SIGTERM'd training segment returns (snapshot saved) before its checkpoint: the job
+    stops without evaluating that model as the checkpoint's."""
+    import agents.backends
+
+    class Stopped:
+        def start(self, config, run_dir, options):
+            return {"timesteps": 30_720, "rollout_steps": 2048, "interrupted": True,
+                    "wall_time_s": 1.0}  # fmt: skip
+
+    monkeypatch.setattr(agents.backends, "backend_of", lambda config: Stopped())
+    monkeypatch.setattr(agents.backends, "load_agent", lambda run_dir: pytest.fail("evaluated"))
+    with pytest.raises(SystemExit) as stop:
+        learning.run_job("swimmer", "cpg", 0, [50_000, 100_000], tmp_path, episodes=1)
+    assert stop.value.code == 1
+    assert not studies.results_path(tmp_path, "swimmer", "cpg", 0).exists()
+
+
 def _sha(robot, variant):
     return studies.variant_sha(robot, variant)
 
