@@ -210,3 +210,26 @@ go1:
     arm: cpg
     suite: true
     set: [env_id=cpg_env/Go1Foot-v0, vec_env=batched, "env_kwargs.step_direction={low: -1.5708, high: 1.5708}", env_kwargs.command_schedule=playground, env_kwargs.gait=null]
+
+hopper:
+  # First trials, three per arm, 200k on seed 100 (the protocol), against the configs as first
+  # written (RL Zoo's Hopper PPO on both arms): the config itself; more initial action noise
+  # (log_std -1 instead of RL Zoo's -2); and one change per arm. The CPG arm's: offsets that
+  # settle 8x faster (b 80 per s instead of the amplitudes' a, 10), since balancing a hopper is
+  # feedback through the offsets; the raw arm's: twice the learning rate.
+  cpg_base: {arm: cpg}
+  raw_base: {arm: raw}
+  cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
+  raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
+  cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
+  raw_lr2x: {arm: raw, set: [ppo.learning_rate=1.961656e-4]}
+
+walker2d:
+  # The Hopper's three trials per arm on Walker2d (RL Zoo's Walker2d PPO, which leaves
+  # log_std at SB3's 0).
+  cpg_base: {arm: cpg}
+  raw_base: {arm: raw}
+  cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
+  raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
+  cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
+  raw_lr2x: {arm: raw, set: [ppo.learning_rate=1.010082e-4]}
