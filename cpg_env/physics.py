@@ -12,6 +12,8 @@ The physics backend is the one interface between the robots' formulas and a simu
         cfrc_ext: (N, nbody, 6)   # mj_rnePostConstraint's external forces after the step;
                                   # zero after a reset; only where the robot needs them
         sensordata: (N, nsensordata)  # the sensors of the last forward pass (as xpos)
+        def field(name) -> (N, ...)   # another MjData field of the last forward pass (as
+                                      # xpos), one the robot asked for (Humanoid: cinert)
         def reset(rows (r,), qpos (r, nq), qvel (r, nv)) -> None
             # mj_resetData, set qpos and qvel, mj_forward, for the given envs
         def step(rows (r,) | None, ctrl (r, frame_skip, nu)) -> actuator_force (r, frame_skip, nu)
@@ -70,6 +72,8 @@ class PhysicsBackend(Protocol):
     @property
     def sensordata(self) -> FloatArray: ...
 
+    def field(self, name: str) -> FloatArray: ...
+
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None: ...
 
     def step(self, rows: IntArray | None, ctrl: FloatArray) -> FloatArray: ...
@@ -95,6 +99,11 @@ class MujocoBatchBackend:
     ``mj_rnePostConstraint``) fires at the first RK4 stage and so gives other forces. The batch
     is therefore persistent (one ``MjData`` per env) and each env's data is copied out and
     completed after the step: about 32 us per env, some 6 % of the Ant's physics.
+
+    ``fields`` names further ``MjData`` fields the robot's formulas read (the Humanoid's
+    ``cinert``, ``cvel``, ``qfrc_actuator``, ``xipos``): bound to the batch as ``qpos`` is,
+    they hold after every step what ``MjData`` holds after ``mj_step``, bit for bit. They are
+    outputs of the forward pass, which the next step recomputes: not part of the state.
     """
 
     def __init__(
@@ -105,6 +114,7 @@ class MujocoBatchBackend:
         *,
         num_threads: int = 0,
         cfrc_ext: bool = False,
+        fields: tuple[str, ...] = (),
     ) -> None:
         self.model = model
         self.num_envs, self.frame_skip = int(num_envs), int(frame_skip)
@@ -119,6 +129,7 @@ class MujocoBatchBackend:
             self.batch.bind("sensordata") if model.nsensordata else np.zeros((self.num_envs, 0))
         )
         self._with_cfrc_ext = cfrc_ext
+        self._fields = {name: self.batch.bind(name) for name in fields}
         self._scratch = mujoco.MjData(model)
         self._cfrc_ext = np.zeros((self.num_envs, model.nbody, 6))
         self._force = np.zeros((self.num_envs, self.frame_skip, model.nu))
@@ -148,6 +159,12 @@ class MujocoBatchBackend:
     @property
     def sensordata(self) -> FloatArray:
         return self._sensordata
+
+    def field(self, name: str) -> FloatArray:
+        """The bound ``MjData`` field ``name``, ``(N, ...)``; a KeyError names the bound ones."""
+        if name not in self._fields:
+            raise KeyError(f"field {name!r} is not bound; this backend has {sorted(self._fields)}")
+        return self._fields[name]
 
     def reset(self, rows: IntArray, qpos: FloatArray, qvel: FloatArray) -> None:
         """As Gymnasium's ``reset``: ``mj_resetData``, then ``set_state`` (``mj_forward``)."""

@@ -105,6 +105,7 @@ class RobotVectorEnv(VectorEnv):
             self.frame_skip,
             num_threads=num_threads,
             cfrc_ext=self.task.uses_cfrc_ext,
+            fields=self.task.fields,
         )
         self.single_observation_space = template.observation_space
         self.single_action_space = template.action_space
@@ -371,7 +372,6 @@ class RawVectorEnv(RobotVectorEnv):
         spec = ROBOTS[robot] if robot in ROBOTS else _unknown(robot)
         template = make_raw(robot, **kwargs)
         super().__init__(spec, template, num_envs, max_episode_steps, num_threads)
-        self._ctrl_weight = self.task.ctrl_cost_weight
         self._force_per_step = bool(getattr(self.robot, "force_per_physics_step", False))
 
     def commands(self, actions: np.ndarray) -> FloatArray:
@@ -379,8 +379,7 @@ class RawVectorEnv(RobotVectorEnv):
         return np.broadcast_to(ctrl[:, None, :], (self.num_envs, self.frame_skip, ctrl.shape[1]))
 
     def _control_cost(self, actions: np.ndarray, force: FloatArray) -> FloatArray:
-        # As the robot: weight * sum(action ** 2), in the action's own precision.
-        return self._ctrl_weight * np.square(actions).sum(axis=1)
+        return self.task.raw_control_cost(actions)
 
     def _finish_step(
         self, obs: FloatArray, reward: FloatArray, info: dict[str, Any], force: FloatArray

@@ -178,6 +178,7 @@ ROBOTS: dict[str, Robot] = {
         Robot("Go1", "go1", "cpg_env.robots.go1:GO1", foot_space=True),
         Robot("Hopper", "hopper", "cpg_env.robots.hopper:HOPPER"),
         Robot("Walker2d", "walker2d", "cpg_env.robots.walker2d:WALKER2D"),
+        Robot("Humanoid", "humanoid", "cpg_env.robots.humanoid:HUMANOID"),
     )
 }
 

@@ -43,6 +43,8 @@ class RobotTask:
 
     #: whether the formulas read ``cfrc_ext``
     uses_cfrc_ext = False
+    #: further ``MjData`` fields the formulas read (``PhysicsBackend.field``)
+    fields: tuple[str, ...] = ()
     #: info keys of a reset, in the single env's order
     reset_keys: tuple[str, ...] = ()
     #: the raw twin's control cost weight (``weight * sum(action ** 2)``)
@@ -79,6 +81,11 @@ class RobotTask:
     def ctrl_of_action(self, actions: np.ndarray) -> np.ndarray:
         """The raw twin's ``ctrl`` for its actions (the robot's ``step`` maps them so)."""
         return actions
+
+    def raw_control_cost(self, actions: np.ndarray) -> FloatArray:
+        """The raw twin's control cost, as the robot charges it: ``weight * sum(action ** 2)``
+        in the action's own precision (``float32`` actions, a ``float32`` cost)."""
+        return self.ctrl_cost_weight * np.square(actions).sum(axis=1)
 
     def applied(self, ctrl: FloatArray, force: FloatArray) -> None:
         """The commands and forces ``(N, frame_skip, nu)`` of the step about to be scored,

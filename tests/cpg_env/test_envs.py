@@ -87,14 +87,21 @@ def test_random_rollout_finite_and_inside_space(env_id):
 @pytest.mark.parametrize(
     "name, v5",
     [("Swimmer", "Swimmer-v5"), ("Ant", "Ant-v5"), ("Hopper", "Hopper-v5"),
-     ("Walker2d", "Walker2d-v5")],
+     ("Walker2d", "Walker2d-v5"), ("Humanoid", "Humanoid-v5")],
 )  # fmt: skip
 def test_raw_twin_is_the_gymnasium_robot(name, v5):
+    """Step for step, the Gymnasium robot given the twin's actions in its own units (the
+    Humanoid's twin normalises them: ctrl = 0.4 * action)."""
     twin, ref = gym.make(RAW_TWIN[f"cpg_env/{name}-v0"]), gym.make(v5)
     assert twin.spec.max_episode_steps == ref.spec.max_episode_steps
-    ref.action_space.seed(0)
-    actions = [ref.action_space.sample() for _ in range(100)]
-    for x, y in zip(rollout(twin, 5, actions), rollout(ref, 5, actions), strict=True):
+    twin.action_space.seed(0)
+    actions = [twin.action_space.sample() for _ in range(100)]
+    low, high = ref.unwrapped.model.actuator_ctrlrange.T
+    scaled = actions
+    if not np.array_equal(twin.action_space.low, ref.action_space.low):
+        assert np.array_equal(twin.action_space.low, -np.ones_like(low))
+        scaled = [(high + low) / 2 + (high - low) / 2 * a.astype(np.float64) for a in actions]
+    for x, y in zip(rollout(twin, 5, actions), rollout(ref, 5, scaled), strict=True):
         np.testing.assert_array_equal(x, y)
 
 
