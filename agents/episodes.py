@@ -309,6 +309,8 @@ def gait_choices(env: gym.Env) -> tuple[str, ...]:
         return tuple(GAITS) if layer.gait_schedule is None else layer.gait_schedule.gaits
     if layer is None or env.spec is None:
         return ()
+    if layer.gait_schedule is not None:  # a joint-space gait command: its gaits only
+        return tuple(layer.gait_schedule.gaits)
     if any(b.name == "phase_shift" for b in layer.action_layout):
         return ()
     return tuple(robot_for(env.spec.id).gaits)
@@ -321,7 +323,7 @@ def switch_gait(env: gym.Env, gait: str) -> None:
     from cpg_env.robots import robot_for
 
     layer: Any = layer_of(env)
-    if isinstance(layer, FootSpaceCPG):
+    if isinstance(layer, FootSpaceCPG) or layer.gait_schedule is not None:
         layer.set_gait(gait)
     else:
         assert env.spec is not None

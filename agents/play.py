@@ -125,6 +125,8 @@ class Keyboard:
             return (names, gait) if gait is not None else ((), None)
         if self.layer is None or env.spec is None:
             return (), None
+        if self.layer.gait_schedule is not None:  # a joint-space gait command
+            return self.layer.gait_schedule.gaits, self.layer.gait
         gait = env.spec.kwargs.get("gait", "trot")
         names = robot_for(env.spec.id).gaits
         learned = any(b.name == "phase_shift" for b in self.layer.action_layout)
@@ -139,7 +141,7 @@ class Keyboard:
         from cpg_env.robots import robot_for
 
         gait = self.gaits[(self.gaits.index(self.gait) + 1) % len(self.gaits)]
-        if isinstance(self.layer, FootSpaceCPG):
+        if isinstance(self.layer, FootSpaceCPG) or self.layer.gait_schedule is not None:
             self.layer.set_gait(gait)
         else:
             shifts = robot_for(self.robot.spec.id).gait_phase_shifts(gait)

@@ -229,7 +229,7 @@ def _raw_layer(robot: Any, n_actions: int) -> dict[str, Any]:
 def _joint_layer(layer: CPGAction) -> dict[str, Any]:
     amap = layer.action_map
     init = amap.init_phase
-    return {
+    out: dict[str, Any] = {
         "kind": "joint_cpg",
         "mode": amap.mode,
         "channels": list(amap.channels),
@@ -244,7 +244,16 @@ def _joint_layer(layer: CPGAction) -> dict[str, Any]:
         if isinstance(init, str)
         else {"kind": "fixed", "phases": _floats(init)},
         "action_blocks": _action_blocks(amap.layout),
+        "gait": layer.gait,
+        "gait_command": None,
     }
+    schedule = layer.gait_schedule
+    if schedule is not None:  # each gait's phase shifts on the coupling, as given
+        out["gait_command"] = {
+            "gaits": list(schedule.gaits), "shifts": _floats(schedule.base),
+            "patterns": _floats(schedule.patterns),
+        }  # fmt: skip
+    return out
 
 
 def _foot_layer(layer: FootSpaceCPG) -> dict[str, Any]:

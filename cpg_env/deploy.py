@@ -93,6 +93,17 @@ def _draw_phase(rule: dict[str, Any], n: int, rng: np.random.Generator) -> Float
     return _array(rule["phases"]) + rng.uniform(0.0, 2.0 * np.pi)
 
 
+def _gait_index(gait_command: dict[str, Any] | None, gait: str) -> int:
+    """The index of ``gait`` in a contract's gait command; a DeployError names the choices."""
+    if gait_command is None:
+        raise DeployError("this contract's layer has no gait command (it was exported "
+                          "without gaits)")  # fmt: skip
+    gaits = gait_command["gaits"]
+    if gait not in gaits:
+        raise DeployError(f"gait must be one of {gaits}, got {gait!r}")
+    return int(gaits.index(gait))
+
+
 class _JointCPG:
     """The joint-space CPG (:class:`cpg_env.CPGAction`): ``u = u0 + clip(a) @ U``, the CPG
     rolled out over the physics steps, its outputs (scaled in torque mode) in actuator
@@ -110,6 +121,18 @@ class _JointCPG:
         self.order = None if order is None else np.asarray(order, dtype=int)
         self.init_phase = spec["init_phase"]
         self.frame_skip = frame_skip
+        #: the gait command (None without one): the gaits and each one's shifts, as given
+        self.gait_command = spec.get("gait_command")
+        self.gait_index = 0
+        if self.gait_command is not None:
+            self.gait_index = self.gait_command["gaits"].index(spec["gait"])
+            self._base = _array(self.gait_command["shifts"])
+
+    def set_gait(self, gait: str) -> None:
+        """Switch to ``gait`` from the next step, as the env's ``set_gait`` does (the shifts
+        as given)."""
+        self.gait_index = _gait_index(self.gait_command, gait)
+        self.u0[self.cpg.input_slices["dp"]] = self._base[self.gait_index]
 
     def reset(self, phase: FloatArray | None, rng: np.random.Generator, command: Any) -> None:
         phase = _draw_phase(self.init_phase, self.n, rng) if phase is None else phase
@@ -119,7 +142,10 @@ class _JointCPG:
     def features(self) -> FloatArray:
         state, n = self.cpg.state[0], self.n
         phi = state[:n]
-        return np.concatenate([np.sin(phi), np.cos(phi), state[n:] * self.feature_scale])
+        out = np.concatenate([np.sin(phi), np.cos(phi), state[n:] * self.feature_scale])
+        if self.gait_command is None:
+            return out
+        return np.concatenate([out, np.eye(len(self._base))[self.gait_index]])
 
     def targets(self, action: FloatArray, command: Any) -> FloatArray:
         a = np.minimum(np.maximum(action, -1.0), 1.0)
@@ -180,13 +206,7 @@ class _FootCPG:
 
     def set_gait(self, gait: str) -> None:
         """Switch to ``gait`` from the next step, as the env's ``set_gait`` does."""
-        if self.gait_command is None:
-            raise DeployError("this contract's layer has no gait command (it was exported "
-                              "without gaits)")  # fmt: skip
-        gaits = self.gait_command["gaits"]
-        if gait not in gaits:
-            raise DeployError(f"gait must be one of {gaits}, got {gait!r}")
-        self.gait_index = gaits.index(gait)
+        self.gait_index = _gait_index(self.gait_command, gait)
         where = self.cpg.input_slices["dp"]
         self._use_shifts(nearest_shifts(self._base[self.gait_index], self.u0[where]))
 
@@ -355,7 +375,7 @@ class Controller:
     def set_gait(self, gait: str) -> None:
         """Command ``gait`` (one of the contract's ``layer.gait_command.gaits``) from the next
         :meth:`step` on, held across resets; a layer without a gait command raises."""
-        if not isinstance(self.layer, _FootCPG):
+        if getattr(self.layer, "gait_command", None) is None:
             raise DeployError("this contract's layer has no gait command")
         self.layer.set_gait(gait)
 

@@ -36,7 +36,7 @@ from cpg_env.foot_trajectory import (
     foot_features,
     prior_inputs,
 )
-from cpg_env.gait_command import HOLD, GaitSchedule
+from cpg_env.gait_command import HOLD, GaitSchedule, held_gait, start_episode
 from cpg_env.legs import Legs
 from cpg_env.stepping import drive
 
@@ -539,24 +539,12 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
         schedule = self.gait_schedule
-        held = None
-        if options is not None and "gait" in options:
-            if schedule is None:
-                raise ValueError(
-                    "options['gait'] needs an env made with gaits (the gait as part of the "
-                    "command); this one has none"
-                )
-            held = schedule.position(options["gait"])
-            options = {k: v for k, v in options.items() if k != "gait"}
+        held, options = held_gait(schedule, options)
         obs, info = self.env.reset(seed=seed, options=options)
         index = None
         if schedule is not None:
-            index, interval = schedule.draw_reset(self.np_random)
-            if held is not None:  # drawn all the same: the streams stay aligned
-                index, interval = held, HOLD
-            schedule.reset([0], [index], [interval])
+            index = info["gait"] = start_episode(schedule, self.np_random, held)
             self._follow_schedule()
-            info["gait"] = index
         phase = self.draw_phase(self.np_random, index)
         if self.prior is None:
             self.cpg.set_inputs(self.u_reset, validate=False)

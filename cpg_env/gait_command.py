@@ -1,17 +1,20 @@
 """The gait as part of a command: which phase pattern each env's legs run, and when it changes.
 
-A foot-space layer made with ``gaits=("trot", "pace", ...)`` (:class:`~cpg_env.FootSpaceCPG`)
-keeps one :class:`GaitSchedule` for its envs (one for the single env, ``N`` for the native
-vector env, the same formulas). Each env runs one of ``gaits`` at a time; its index is in the
-observation, one-hot, beside the velocity command. At a reset the gait is drawn uniformly from
-``gaits``; with an ``interval`` it is redrawn (uniformly again, so it may stay) after
-exponentially distributed times of mean ``interval`` s, as the Go1 task's ``"playground"``
-schedule redraws the velocity command; without one it is held for the episode. A gait set by
-hand (``set_gait``, ``reset(options={"gait": ...})``) is held.
+A CPG layer made with ``gaits=("trot", "pace", ...)`` (the foot-space
+:class:`~cpg_env.FootSpaceCPG`, or the joint-space :class:`~cpg_env.CPGAction` of a robot with
+gait presets) keeps one :class:`GaitSchedule` for its envs (one for the single env, ``N`` for
+the native vector env, the same formulas). Each env runs one of ``gaits`` at a time; its index
+is in the observation, one-hot, beside the velocity command. At a reset the gait is drawn
+uniformly from ``gaits``; with an ``interval`` it is redrawn (uniformly again, so it may stay)
+after exponentially distributed times of mean ``interval`` s, as the Go1 task's
+``"playground"`` schedule redraws the velocity command; without one it is held for the
+episode. A gait set by hand (``set_gait``, ``reset(options={"gait": ...})``) is held.
 
-On a change the CPG's target phase shifts become the new pattern's, each taken within pi of the
-env's last target (:func:`cpg_env.cpg.nearest_shifts`), and the coupling carries the legs there
-smoothly (docs/gaits.md). No MuJoCo, no Gymnasium here.
+On a change the CPG's target phase shifts become the new pattern's: on a tree coupling each
+taken within pi of the env's last target (:func:`cpg_env.cpg.nearest_shifts`), on a coupling
+with cycles (the Go1's joint-space ring) as given, since shifts must sum to zero around each
+cycle. The coupling carries the legs there smoothly (docs/gaits.md). No MuJoCo, no Gymnasium
+here.
 """
 
 from __future__ import annotations
@@ -24,10 +27,35 @@ from numpy.typing import NDArray
 
 from cpg_env.cpg import nearest_shifts, phase_shifts_for
 
-__all__ = ["HOLD", "GaitSchedule"]
+__all__ = ["HOLD", "GaitSchedule", "held_gait", "start_episode"]
 
 FloatArray = NDArray[np.float64]
 HOLD = np.iinfo(np.int64).max  # steps to the next redraw of a gait that is held
+
+
+def held_gait(
+    schedule: GaitSchedule | None, options: dict[str, Any] | None
+) -> tuple[int | None, dict[str, Any] | None]:
+    """A layer's reset options split into the gait they hold (its index in ``schedule``, or
+    None) and the rest, for the robot; ``options["gait"]`` without a schedule is refused."""
+    if options is None or "gait" not in options:
+        return None, options
+    if schedule is None:
+        raise ValueError(
+            "options['gait'] needs an env made with gaits (the gait as part of the command); "
+            "this one has none"
+        )
+    return schedule.position(options["gait"]), {k: v for k, v in options.items() if k != "gait"}
+
+
+def start_episode(schedule: GaitSchedule, rng: np.random.Generator, held: int | None) -> int:
+    """Draw a reset's gait and countdown for the single env (held: that gait, no redraws; the
+    draws are made all the same, so the streams stay aligned); the gait's index."""
+    index, interval = schedule.draw_reset(rng)
+    if held is not None:
+        index, interval = held, int(HOLD)
+    schedule.reset([0], [index], [interval])
+    return index
 
 
 class GaitSchedule:
@@ -37,10 +65,12 @@ class GaitSchedule:
         gaits: the gait names the command chooses from, in one-hot order (at least two,
             no repeats), each a key of ``patterns``.
         patterns: each gait's phases per leg (rad).
-        coupling: the CPG's coupling pairs (a tree), on which phase shifts are taken.
+        coupling: the CPG's coupling pairs, on which phase shifts are taken.
         interval: mean time between redraws (s), or None to hold a reset's gait.
         control_dt: the env step (s).
         num_envs: how many envs.
+        nearest: take each new shift within pi of the last one (trees only); else the
+            pattern's own shifts.
 
     Example:
         >>> from cpg_env.foot_trajectory import GAITS, LEG_COUPLING
@@ -59,6 +89,7 @@ class GaitSchedule:
         interval: float | None,
         control_dt: float,
         num_envs: int = 1,
+        nearest: bool = True,
     ) -> None:
         if isinstance(gaits, str) or not isinstance(gaits, Sequence):
             raise ValueError(f"gaits must be a list of gait names, got {gaits!r}")
@@ -74,6 +105,7 @@ class GaitSchedule:
         ):  # fmt: skip
             raise ValueError(f"gait_interval must be a number > 0 (s) or None, got {interval!r}")
         self._settings = (names, patterns, coupling, interval, control_dt)
+        self.nearest = bool(nearest)
         self.gaits = tuple(names)
         self.interval = None if interval is None else float(interval)
         self.control_dt = float(control_dt)
@@ -90,7 +122,7 @@ class GaitSchedule:
 
     def resized(self, num_envs: int) -> GaitSchedule:
         """A schedule of the same settings for ``num_envs`` envs (the vector env's)."""
-        return GaitSchedule(*self._settings, num_envs=num_envs)
+        return GaitSchedule(*self._settings, num_envs=num_envs, nearest=self.nearest)
 
     # ------------------------------------------------------------------ draws
     def position(self, gait: str) -> int:
@@ -121,7 +153,8 @@ class GaitSchedule:
     def switch(self, row: int, index: int, hold: bool = False) -> None:
         """Env ``row`` runs gait ``index`` from its next step (held with ``hold``)."""
         self.index[row] = index
-        self.shifts[row] = nearest_shifts(self.base[index], self.shifts[row])
+        base = self.base[index]
+        self.shifts[row] = nearest_shifts(base, self.shifts[row]) if self.nearest else base
         if hold:
             self.next_change[row] = HOLD
 

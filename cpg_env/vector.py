@@ -433,9 +433,17 @@ class CPGVectorEnv(RobotVectorEnv):
         self._cpg_output: FloatArray = np.zeros((self.num_envs, self.frame_skip, n))
         u0 = self.action_map.u0
         self.cpg.set_inputs(np.broadcast_to(u0, (self.num_envs, u0.size)))
+        #: each env's gait command (None without the layer's ``gaits``)
+        self.gait_schedule: GaitSchedule | None = None
+        if layer.gait_schedule is not None:
+            self.gait_schedule = layer.gait_schedule.resized(self.num_envs)
+        self._gait_pending: list[tuple[int, int]] = []
+        self._dp = single.input_slices["dp"]
 
     def commands(self, actions: np.ndarray) -> FloatArray:
         u = self.action_map.inputs(actions.astype(np.float64, copy=False))
+        if self.gait_schedule is not None:  # each env's live gait (the single env's u0)
+            u[:, self._dp] = self.gait_schedule.shifts
         self.cpg.set_inputs(u, validate=False)
         x = self.cpg.rollout(self.frame_skip).transpose(1, 0, 2)  # (N, k, n)
         self._cpg_output = x
@@ -457,17 +465,44 @@ class CPGVectorEnv(RobotVectorEnv):
         return obs, reward - ctrl_cost
 
     def _draw_extra(self, rng: np.random.Generator) -> FloatArray | None:
+        if self.gait_schedule is not None:  # the gait first, as the single env draws
+            self._gait_pending.append(self.gait_schedule.draw_reset(rng))
         return self.action_map.draw_phase(rng)
 
     def _reset_extra(self, rows: IntArray, extra: list[FloatArray | None]) -> None:
+        if self.gait_schedule is not None:
+            drawn = np.array(self._gait_pending, dtype=np.int64).reshape(-1, 2)
+            self._gait_pending.clear()
+            self.gait_schedule.reset(rows, drawn[:, 0], drawn[:, 1])
         self.cpg.reset(np.array(extra), at_rest=True, rows=rows)
+
+    def _after_task_step(self, info: dict[str, Any], stepping: IntArray | None) -> None:
+        if self.gait_schedule is not None:
+            info["gait"] = self.gait_schedule.index.copy()  # the gait this step ran
+            self.gait_schedule.tick(self._rngs, stepping)
 
     def _observation(self, obs: FloatArray) -> FloatArray:
         state = self._state = self.cpg.state
-        return np.concatenate([obs, self.action_map.features(state)], axis=1)
+        if self.gait_schedule is None:
+            return np.concatenate([obs, self.action_map.features(state)], axis=1)
+        parts = [obs, self.action_map.features(state), self.gait_schedule.one_hot()]
+        return np.concatenate(parts, axis=1)
 
     def _extra_reset_info(self, info: dict[str, Any]) -> None:
         info["cpg_state"] = self._state
+        if self.gait_schedule is not None:
+            info["gait"] = self.gait_schedule.index.copy()
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        arrays = super().state_arrays()
+        if self.gait_schedule is not None:
+            arrays.update({f"gait.{k}": v for k, v in self.gait_schedule.state_arrays().items()})
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+        super().load_state_arrays(arrays)
+        if self.gait_schedule is not None:
+            self.gait_schedule.load_state_arrays(_part(arrays, "gait."))
 
 
 class FootSpaceVectorEnv(RobotVectorEnv):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -26,6 +26,7 @@ from cpg_env.action_map import (
     force_cost,
 )
 from cpg_env.cpg import CPG
+from cpg_env.gait_command import HOLD, GaitSchedule, held_gait, start_episode
 from cpg_env.stepping import drive
 
 __all__ = [
@@ -110,6 +111,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         init_phase: ``"random"`` (uniform in [0, 2 pi) from the env's ``np_random``) or fixed
             phases in rad.
         ctrl_cost_weight: weight of the control cost; default the env's ``_ctrl_cost_weight``.
+        gait_command: the gait as part of the command, made by the robot's ``gaits`` keyword
+            (:func:`cpg_env.robots.task.with_gaits`): ``gaits`` (names), ``patterns`` (each
+            one's channel phases), ``interval`` (mean s between redraws, or None) and ``gait``
+            (the one in force until the first reset). Its one-hot ends the observation; see
+            :meth:`set_gait`.
 
     Example:
         >>> import gymnasium as gym
@@ -146,11 +152,14 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         kd: Any = None,
         init_phase: Any = "random",
         ctrl_cost_weight: float | None = None,
+        gait_command: Mapping[str, Any] | None = None,
     ) -> None:
         # Pickles as its constructor call (Gymnasium's MuJoCo envs do the same): a copy is a
         # fresh env with the same settings, its model converted again.
         settings = {k: v for k, v in locals().items() if k in CPG_KWARGS}
-        gym.utils.EzPickle.__init__(self, env, ctrl_cost_weight=ctrl_cost_weight, **settings)
+        gym.utils.EzPickle.__init__(
+            self, env, ctrl_cost_weight=ctrl_cost_weight, gait_command=gait_command, **settings
+        )
         super().__init__(env)
         robot = self._check_robot(env, mode, amplitude, frequency)
         self.mode = mode
@@ -178,6 +187,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         if mode == "position":
             self.kp, self.kd = amap.kp, amap.kd
         self.action_space = spaces.Box(-1.0, 1.0, (amap.U.shape[0],), np.float32)
+        #: the gait command's schedule (None without ``gaits``), and its live gait's name
+        self.gait_schedule: GaitSchedule | None = None
+        self.gait: str | None = None
+        if gait_command is not None:
+            self._build_gait_command(gait_command, float(robot.dt))
         self._build_observation(env.observation_space)
         self._take_over_robot(robot)
 
@@ -228,6 +242,36 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             "amplitude_rate": n,
             "offset_rate": n,
         }
+        if self.gait_schedule is not None:
+            g = len(self.gait_schedule.gaits)
+            self.observation_space = spaces.Box(
+                np.concatenate([self.observation_space.low, np.zeros(g)]),
+                np.concatenate([self.observation_space.high, np.ones(g)]),
+                dtype=np.float64,
+            )
+            self.observation_structure["gait_command"] = g
+
+    def _build_gait_command(self, spec: Mapping[str, Any], control_dt: float) -> None:
+        if any(block.name == "phase_shift" for block in self.action_layout):
+            raise ValueError(
+                "gaits (the gait as part of the command) needs fixed phase shifts (a gait), "
+                "not learned ones"
+            )
+        pairs = [tuple(int(i) for i in p) for p in self.cpg.pairs]
+        schedule = GaitSchedule(
+            spec["gaits"], spec["patterns"], pairs, spec.get("interval"), control_dt,
+            nearest=False,  # the shifts as given: a coupling's cycles must sum to zero
+        )  # fmt: skip
+        schedule.reset([0], [schedule.position(spec["gait"])], [HOLD])  # until the first reset
+        self.gait_schedule = schedule
+        self._follow_schedule()
+
+    def _follow_schedule(self) -> None:
+        """Run the gait command's live gait: its name and target phase shifts."""
+        schedule = self.gait_schedule
+        assert schedule is not None
+        self.gait = schedule.gaits[schedule.index[0]]
+        self.action_map.u0[self.cpg.input_slices["dp"]] = schedule.shifts[0]
 
     def _take_over_robot(self, robot: MujocoEnv) -> None:
         """Make the CPG drive the robot's physics: Gymnasium holds one ``ctrl`` over all
@@ -260,8 +304,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
 
     # ------------------------------------------------------------------ stepping
     def _observation(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """The robot's observation followed by the CPG features of the state ``z``."""
-        return np.concatenate([obs, self.action_map.features(z)])
+        """The robot's observation followed by the CPG features of the state ``z`` (and the
+        gait command's one-hot)."""
+        if self.gait_schedule is None:
+            return np.concatenate([obs, self.action_map.features(z)])
+        return np.concatenate([obs, self.action_map.features(z), self.gait_schedule.one_hot()[0]])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = np.asarray(action, dtype=np.float64)
@@ -284,12 +331,22 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         info["actuator_velocity"] = self._velocities.copy()
         info["cpg_output"] = x
         info["cpg_state"] = state = self.cpg.state[0]
+        schedule = self.gait_schedule
+        if schedule is not None:
+            info["gait"] = int(schedule.index[0])  # the gait this step ran
+            if schedule.tick([self.env.unwrapped.np_random]).size:
+                self._follow_schedule()
         return self._observation(obs, state), reward, terminated, truncated, info
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        schedule = self.gait_schedule
+        held, options = held_gait(schedule, options)
         obs, info = self.env.reset(seed=seed, options=options)
+        if schedule is not None:
+            info["gait"] = start_episode(schedule, self.np_random, held)
+            self._follow_schedule()
         phase = self.action_map.draw_phase(self.np_random)
         self.cpg.set_inputs(self.action_map.u0, validate=False)
         self.cpg.reset(phase, at_rest=True)
@@ -318,6 +375,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             raise ValueError(
                 "the phase shifts are learned here (an action block): the policy sets them"
             )
+        if self.gait_schedule is not None:
+            raise ValueError(
+                "the gait is part of the command here (gaits): switch it with set_gait, one of "
+                f"{list(self.gait_schedule.gaits)}"
+            )
         where = self.cpg.input_slices["dp"]
         values = np.asarray(phase_shift, dtype=float)
         size = where.stop - where.start
@@ -330,18 +392,49 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             )
         self.action_map.u0[where] = values
 
+    def set_gait(self, gait: str) -> None:
+        """With ``gaits`` (the gait as part of the command): run ``gait``, one of them, from
+        the next step on, held for the rest of the episode (no redraws). Its phase shifts
+        become the CPG's targets and the coupling carries the channels there smoothly, as
+        :meth:`set_phase_shift` does; the observation's one-hot shows it from the next step.
+
+        Example:
+            >>> import gymnasium as gym, cpg_env
+            >>> env = gym.make("cpg_env/Go1-v0", gaits=["trot", "walk"])
+            >>> env.get_wrapper_attr("set_gait")("walk")
+            >>> env.get_wrapper_attr("gait")
+            'walk'
+        """
+        schedule = self.gait_schedule
+        if schedule is None:
+            raise ValueError(
+                "set_gait needs an env made with gaits (the gait as part of the command); "
+                "without, switch the phase shifts with set_phase_shift"
+            )
+        schedule.switch(0, schedule.position(gait), hold=True)
+        self._follow_schedule()
+
     def state_arrays(self) -> dict[str, np.ndarray]:
-        """The CPG's state and inputs (cpg_env.state: exact resume)."""
-        return self.cpg.state_arrays()
+        """The CPG's state and inputs, and the gait command's (cpg_env.state: exact resume)."""
+        arrays = self.cpg.state_arrays()
+        if self.gait_schedule is not None:
+            arrays.update({f"gait.{k}": v for k, v in self.gait_schedule.state_arrays().items()})
+        return arrays
 
     def load_state_arrays(self, arrays: dict[str, Any]) -> None:
         self.cpg.load_state_arrays(arrays)
+        if self.gait_schedule is not None:
+            self.gait_schedule.load_state_arrays(
+                {k[5:]: v for k, v in arrays.items() if k[:5] == "gait."}
+            )
+            self._follow_schedule()
 
 
-# The keywords that configure the CPG layer: CPGAction's own, but the robot and its reward
-# weight (``ctrl_cost_weight`` is the robot's keyword, which the wrapper reads from it).
+# The keywords that configure the CPG layer: CPGAction's own, but the robot, its reward weight
+# (``ctrl_cost_weight`` is the robot's keyword, which the wrapper reads from it) and the gait
+# command (made from the robot's own ``gaits`` and ``gait_interval`` keywords).
 CPG_KWARGS = tuple(
     name
     for name in inspect.signature(CPGAction.__init__).parameters
-    if name not in ("self", "env", "ctrl_cost_weight")
+    if name not in ("self", "env", "ctrl_cost_weight", "gait_command")
 )

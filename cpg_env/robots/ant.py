@@ -208,7 +208,7 @@ ANT = RobotParts(
     AntTask,
     ant_cpg,
     ANT_OPEN_LOOP,
-    preset_keys=("gait",),
+    preset_keys=("gait", "gaits", "gait_interval"),
     gaits=GAITS,
     coupling=COUPLING,
 )

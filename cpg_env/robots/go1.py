@@ -862,7 +862,7 @@ GO1 = RobotParts(
     Go1VectorTask,
     go1_cpg,
     GO1_OPEN_LOOP,
-    preset_keys=("gait",),
+    preset_keys=("gait", "gaits", "gait_interval"),
     foot_open_loop=GO1_FOOT_OPEN_LOOP,
     gaits=GAITS,
     coupling=COUPLING,

@@ -199,22 +199,44 @@ class RobotParts:
 
 def with_gaits(
     defaults: Mapping[str, Any],
-    gaits: Mapping[str, Any],
+    presets: Mapping[str, Any],
     coupling: Sequence[Sequence[int]],
 ) -> Callable[..., dict[str, Any]]:
     """``cpg_settings`` of a robot with gait presets: ``defaults`` with the phase shifts of
-    ``gait`` (a name of ``gaits``, channel phases in rad, on ``coupling``'s pairs), or learned
-    in ``[-pi, pi]`` with ``gait=None``; then the overrides."""
+    ``gait`` (a name of ``presets``, channel phases in rad, on ``coupling``'s pairs), or learned
+    in ``[-pi, pi]`` with ``gait=None``; then the overrides. ``gaits=[names]`` (and
+    ``gait_interval``, s) make the gait part of the command (CPGAction's ``gait_command``):
+    ``gait`` is the one in force until the first reset, which draws one of them."""
 
-    def cpg_settings(gait: str | None = "trot", **overrides: Any) -> dict[str, Any]:
+    def cpg_settings(
+        gait: str | None = "trot",
+        gaits: Sequence[str] | None = None,
+        gait_interval: float | None = None,
+        **overrides: Any,
+    ) -> dict[str, Any]:
         phase_shift: Any
         if gait is None:
             phase_shift = {"low": -np.pi, "high": np.pi}
-        elif gait in gaits:
-            phase_shift = phase_shifts_for(gaits[gait], coupling)
+        elif gait in presets:
+            phase_shift = phase_shifts_for(presets[gait], coupling)
         else:
-            raise ValueError(f"gait must be one of {sorted(gaits)} or None, got {gait!r}")
-        return {**defaults, "phase_shift": phase_shift, **overrides}
+            raise ValueError(f"gait must be one of {sorted(presets)} or None, got {gait!r}")
+        out = {**defaults, "phase_shift": phase_shift, **overrides}
+        if gaits is None:
+            if gait_interval is not None:
+                raise ValueError(f"gait_interval needs gaits, got gait_interval={gait_interval!r}")
+            return out
+        if gait is None:
+            raise ValueError(
+                "gaits (the gait as part of the command) needs a gait of "
+                f"{sorted(presets)}, not learned phase shifts; got gait=None"
+            )
+        if not isinstance(gaits, str) and isinstance(gaits, Sequence) and gait not in gaits:
+            raise ValueError(f"gait must be one of gaits {list(gaits)}, got {gait!r}")
+        out["gait_command"] = {
+            "gaits": gaits, "patterns": dict(presets), "interval": gait_interval, "gait": gait,
+        }  # fmt: skip
+        return out
 
     return cpg_settings
 

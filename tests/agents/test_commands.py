@@ -27,13 +27,14 @@ class _Recorder:
     """A zero policy that keeps the observations it was given."""
 
     env_id, env_kwargs = "cpg_env/Go1Raw-v0", {"command_schedule": "playground"}
+    size = 12  # the action's (the joint-space CPG's: 25)
 
     def __init__(self) -> None:
         self.seen: list[np.ndarray] = []
 
     def act(self, obs, deterministic=True):
         self.seen.append(np.array(obs))
-        return np.zeros(12, dtype=np.float32)
+        return np.zeros(self.size, dtype=np.float32)
 
 
 def test_the_suite_has_standing_sixteen_walks_two_turns_and_ten_draws():
@@ -130,14 +131,23 @@ def test_the_cli_plays_a_sequence_and_refuses_a_bad_one_in_one_line(tmp_path):
     assert result["episodes"][0]["length"] == 1000 and (tmp_path / "plot.png").stat().st_size
 
 
-def test_a_sequence_names_gaits_and_the_observation_shows_them_at_once():
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("cpg_env/Go1Foot-v0", {"command_prior": True}),
+        ("cpg_env/Go1-v0", {}),  # the joint-space CPG's gait command
+    ],
+)
+def test_a_sequence_names_gaits_and_the_observation_shows_them_at_once(env_id, kwargs):
     seq = parse_commands("0.4,0,0,trot; 0.4,0,0,pace@0.5; 0,0,0@1")
     assert seq.gaits == ("trot", "pace", None) and seq.gait_at(1.5) == "pace"
 
     class GaitRecorder(_Recorder):
-        env_id = "cpg_env/Go1Foot-v0"
-        env_kwargs = {"command_prior": True, "gaits": ["trot", "pace"], "gait_interval": 0.1}
+        pass
 
+    GaitRecorder.env_id = env_id
+    GaitRecorder.env_kwargs = {**kwargs, "gaits": ["trot", "pace"], "gait_interval": 0.1}
+    GaitRecorder.size = gym.make(env_id, **GaitRecorder.env_kwargs).action_space.shape[0]
     agent = GaitRecorder()
     result = evaluate(agent, episodes=1, commands=seq, episode_steps=75)
     seen = np.array(agent.seen)
@@ -155,6 +165,8 @@ def test_a_sequence_names_gaits_and_the_observation_shows_them_at_once():
         ("cpg_env/Go1Foot-v0", {"gait": None}, "0.4,0,0,pace", "no gait to switch"),
         ("cpg_env/Go1Foot-v0", {"gaits": ["trot", "pace"]}, "0.4,0,0,walk", "not one of"),
         ("cpg_env/Go1Foot-v0", {}, "0.4,0,0,gallop", "not one of"),
+        ("cpg_env/Go1-v0", {"gaits": ["trot", "pace"]}, "0.4,0,0,walk", "not one of"),
+        ("cpg_env/Go1-v0", {"gait": None}, "0.4,0,0,pace", "no gait to switch"),
     ],
 )
 def test_a_gait_the_arm_cannot_take_is_refused(env_id, kwargs, text, match):

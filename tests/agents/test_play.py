@@ -66,6 +66,20 @@ def test_end_cycles_the_gait_presets_into_the_cpgs_targets(env_id):
             np.testing.assert_allclose(np.angle(np.exp(1j * (u0[dp] - shifts))), 0, atol=1e-12)
 
 
+@pytest.mark.parametrize("env_id", ["cpg_env/Go1Foot-v0", "cpg_env/Go1-v0"])
+def test_end_cycles_a_gait_commands_own_gaits_into_its_observation(env_id):
+    env = gym.make(env_id, gaits=["trot", "walk"])
+    env.reset(seed=0, options={"gait": "trot"})
+    keyboard = Keyboard(env)
+    assert keyboard.gaits == ("trot", "walk") and keyboard.gait == "trot"
+    for expected in ("walk", "trot", "walk"):
+        keyboard.press(END)
+        assert keyboard.apply()
+        assert keyboard.gait == env.get_wrapper_attr("gait") == expected
+        obs, *_ = env.step(np.zeros(env.action_space.shape))
+        np.testing.assert_array_equal(obs[-2:], [0.0, 1.0] if expected == "walk" else [1.0, 0.0])
+
+
 def test_keys_say_once_what_they_cannot_change(capsys):
     swimmer = Keyboard(gym.make("cpg_env/Swimmer-v0"))
     for _ in range(3):

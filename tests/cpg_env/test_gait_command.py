@@ -1,4 +1,5 @@
-"""The gait as part of the command (cpg_env.gait_command, FootSpaceCPG's ``gaits``): draws,
+"""The gait as part of the command (cpg_env.gait_command, FootSpaceCPG's ``gaits``; the
+joint-space CPG's in test_gait_command_joint_space.py, and here where both share a test): draws,
 redraws, the observation's one-hot, held gaits, smooth switches, exact resume, and the native
 vector env against the single env.
 
@@ -197,22 +198,24 @@ def test_a_restored_env_continues_bit_for_bit():
     assert layer(twin).gait == layer(env).gait
 
 
-@pytest.mark.slow  # 160 steps of three envs, twice
+@pytest.mark.slow  # 160 steps of three envs, four times
 @pytest.mark.parametrize(
-    "kwargs",
-    # the plain arm redraws about every other step: one due in an autoreset step, where the
-    # single env takes no step, would be drawn there by mistake
+    ("env_id", "kwargs"),
+    # the plain arms redraw every few steps: one due in an autoreset step, where the single
+    # env takes no step, would be drawn there by mistake
     [
-        {**WITH_GAITS, "gait_interval": 0.3},
-        {"gaits": ["trot", "pace", "walk"], "gait_interval": 0.03},
+        (ENV_ID, {**WITH_GAITS, "gait_interval": 0.3}),
+        (ENV_ID, {"gaits": ["trot", "pace", "walk"], "gait_interval": 0.03}),
+        ("cpg_env/Go1-v0", {"gaits": ["trot", "pace", "walk"], "gait_interval": 0.1}),
+        ("cpg_env/Ant-v0", {"gaits": ["trot", "pace", "walk"], "gait_interval": 0.1}),
     ],
-    ids=["prior", "plain"],
+    ids=["prior", "plain", "joint space", "ant"],
 )
-def test_vector_env_is_the_single_env_bit_for_bit(kwargs):
+def test_vector_env_is_the_single_env_bit_for_bit(env_id, kwargs):
     kwargs = {**kwargs, "max_episode_steps": 70}
     n = 3
-    envs = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
-    singles = [gym.make(ENV_ID, **kwargs) for _ in range(n)]
+    envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    singles = [gym.make(env_id, **kwargs) for _ in range(n)]
     obs, info = envs.reset(seed=11)
     for i, env in enumerate(singles):
         o, single_info = env.reset(seed=11 + i)
@@ -240,20 +243,27 @@ def test_vector_env_is_the_single_env_bit_for_bit(kwargs):
     assert switches >= 3 and resets >= 3
 
 
-def test_the_controller_follows_a_gait_command_and_its_switches(tmp_path):
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [(ENV_ID, {**WITH_GAITS, "gait_interval": None}), ("cpg_env/Go1-v0", {"gaits": GAIT_SET})],
+    ids=["foot space", "joint space"],
+)
+def test_the_controller_follows_a_gait_command_and_its_switches(tmp_path, env_id, kwargs):
     """The deploy runtime, told the same gaits as the env, gives its observation (one-hot
     included) and servo targets, through a switch and a reset."""
     from agents.export import write_export
+    from cpg_env.contract import layer_of
     from cpg_env.deploy import Controller, DeployError
     from tests.cpg_env.test_deploy import random_mlp
 
-    env = gym.make(ENV_ID, max_episode_steps=40, **{**WITH_GAITS, "gait_interval": None})
+    env = gym.make(env_id, max_episode_steps=40, **kwargs)
     write_export(env, random_mlp(env), tmp_path)
     controller = Controller(tmp_path)
-    foot, k = layer(env), controller.robot_size
+    foot, k = layer_of(env), controller.robot_size
+    n = foot.cpg.n  # oscillators
     obs, info = env.reset(seed=1, options={"gait": "pace"})
     controller.set_gait("pace")
-    controller.reset(phase=info["cpg_state"][:4])
+    controller.reset(phase=info["cpg_state"][:n])
     worst_obs = worst_target = 0.0
     for t in range(60):
         if t in (10, 45):  # a switch mid-episode, and one after the reset at 40
@@ -267,7 +277,7 @@ def test_the_controller_follows_a_gait_command_and_its_switches(tmp_path):
         worst_target = max(worst_target, np.abs(targets - foot._commands).max())
         if terminated or truncated:
             obs, info = env.reset(seed=7, options={"gait": "bound"})
-            controller.reset(phase=info["cpg_state"][:4])
+            controller.reset(phase=info["cpg_state"][:n])
     assert worst_obs <= 1e-12 and worst_target <= 1e-9
     with pytest.raises(DeployError, match="one of"):
         controller.set_gait("walk")
