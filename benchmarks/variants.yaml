@@ -213,23 +213,27 @@ go1:
 
 hopper:
   # First trials, three per arm, 200k on seed 100 (the protocol), against the configs as first
-  # written (RL Zoo's Hopper PPO on both arms): the config itself; more initial action noise
-  # (log_std -1 instead of RL Zoo's -2); and one change per arm. The CPG arm's: offsets that
-  # settle 8x faster (b 80 per s instead of the amplitudes' a, 10), since balancing a hopper is
-  # feedback through the offsets; the raw arm's: twice the learning rate.
-  cpg_base: {arm: cpg}
-  raw_base: {arm: raw}
+  # written (RL Zoo's Hopper PPO on both arms, log_std -2): the config itself; more initial
+  # action noise (log_std -1); and one change per arm. The CPG arm's: offsets that settle 8x
+  # faster (b 80 per s instead of the amplitudes' a, 10), since balancing a hopper is feedback
+  # through the offsets; the raw arm's: twice the learning rate. log_std -1 won on both arms
+  # (CPG 208.5 against 162.7, raw 990.0 against 278.5) and is both configs now; the other
+  # trials state the -2 they ran with.
+  cpg_base: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-2]}
+  raw_base: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-2]}
   cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
-  cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
-  raw_lr2x: {arm: raw, set: [ppo.learning_rate=1.961656e-4]}
+  cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0, ppo.policy_kwargs.log_std_init=-2]}
+  raw_lr2x: {arm: raw, set: [ppo.learning_rate=1.961656e-4, ppo.policy_kwargs.log_std_init=-2]}
 
 walker2d:
   # The Hopper's three trials per arm on Walker2d (RL Zoo's Walker2d PPO, which leaves
-  # log_std at SB3's 0).
-  cpg_base: {arm: cpg}
-  raw_base: {arm: raw}
-  cpg_logstd_m1: {arm: cpg, set: [ppo.policy_kwargs.log_std_init=-1]}
+  # log_std at SB3's 0). The CPG arm's winner was the fast offsets (310.6 against 294.9 for
+  # the config, 175.4 for log_std -1), the raw arm's log_std -1 (586.6 against 579.5 and
+  # 504.2); both are the configs now, and the other trials remove them (~KEY) as they ran.
+  cpg_base: {arm: cpg, set: [~env_kwargs.b]}
+  raw_base: {arm: raw, set: [~ppo.policy_kwargs]}
+  cpg_logstd_m1: {arm: cpg, set: [~env_kwargs.b, ppo.policy_kwargs.log_std_init=-1]}
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
   cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
-  raw_lr2x: {arm: raw, set: [ppo.learning_rate=1.010082e-4]}
+  raw_lr2x: {arm: raw, set: [~ppo.policy_kwargs, ppo.learning_rate=1.010082e-4]}

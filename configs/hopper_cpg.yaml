@@ -1,5 +1,6 @@
 # Hopper-v5 under CPG control (position mode: PD servos at the CPG's targets, learned phase
-# shifts on the chain thigh-leg-foot), with the raw twin's PPO settings (RL Zoo's), untuned.
+# shifts on the chain thigh-leg-foot), with RL Zoo's Hopper PPO settings but log_std -1 (RL
+# Zoo's -2), the winner of the first tuning trials (benchmarks/variants.yaml).
 env_id: cpg_env/Hopper-v0
 n_envs: 1
 normalize: true
@@ -16,7 +17,7 @@ ppo:
   max_grad_norm: 0.7
   vf_coef: 0.835671
   policy_kwargs:
-    log_std_init: -2
+    log_std_init: -1
     ortho_init: false
     activation_fn: relu
     net_arch: {pi: [256, 256], vf: [256, 256]}

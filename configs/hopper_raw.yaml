@@ -1,5 +1,6 @@
 # Raw-action twin of Hopper-v5: RL Baselines3 Zoo's tuned PPO for Hopper (published: 2410 at
-# 1M steps on Hopper-v3), untuned here.
+# 1M steps on Hopper-v3) but log_std -1 (RL Zoo's -2), the winner of the first tuning trials
+# (benchmarks/variants.yaml).
 env_id: cpg_env/HopperRaw-v0
 n_envs: 1
 normalize: true
@@ -16,7 +17,7 @@ ppo:
   max_grad_norm: 0.7
   vf_coef: 0.835671
   policy_kwargs:
-    log_std_init: -2
+    log_std_init: -1
     ortho_init: false
     activation_fn: relu
     net_arch: {pi: [256, 256], vf: [256, 256]}

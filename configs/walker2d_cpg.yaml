@@ -1,6 +1,9 @@
 # Walker2d-v5 under CPG control (position mode, learned phase shifts on the tree of both legs),
-# with the raw twin's PPO settings (RL Zoo's), untuned.
+# with RL Zoo's Walker2d PPO settings. Offsets settle 8x faster than the amplitudes (b 80 per s,
+# a 10): the winner of the first tuning trials (benchmarks/variants.yaml).
 env_id: cpg_env/Walker2d-v0
+env_kwargs:
+  b: 80.0
 n_envs: 1
 normalize: true
 total_timesteps: 1000000

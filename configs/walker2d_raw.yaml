@@ -1,5 +1,6 @@
 # Raw-action twin of Walker2d-v5: RL Baselines3 Zoo's tuned PPO for Walker2d (published: 3479
-# at 1M steps on Walker2d-v3), untuned here.
+# at 1M steps on Walker2d-v3) with an initial action noise of log_std -1 (SB3's default 0):
+# the winner of the first tuning trials (benchmarks/variants.yaml).
 env_id: cpg_env/Walker2dRaw-v0
 n_envs: 1
 normalize: true
@@ -15,3 +16,5 @@ ppo:
   gae_lambda: 0.95
   max_grad_norm: 1.0
   vf_coef: 0.871923
+  policy_kwargs:
+    log_std_init: -1
