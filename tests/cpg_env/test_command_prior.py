@@ -268,9 +268,9 @@ def test_vector_env_draws_no_command_for_an_env_that_resets(monkeypatch):
     """In the vector env's autoreset step an ended env resets instead of stepping; a redraw
     due there must not draw from its generator (its single env takes no step). Redraws every
     step or two make such a step certain."""
-    import cpg_env.robots.go1 as go1
+    import cpg_env.robots.go1_task as go1_task
 
-    monkeypatch.setattr(go1, "COMMAND_INTERVAL", 0.03)
+    monkeypatch.setattr(go1_task, "COMMAND_INTERVAL", 0.03)
     kwargs = {"command_schedule": "playground", "max_episode_steps": 30}
     n = 3
     envs = gym.make_vec("cpg_env/Go1Raw-v0", num_envs=n, vectorization_mode="vector_entry_point",

@@ -469,7 +469,8 @@ def test_keyword_list_follows_the_signature():
     import inspect
 
     params = set(inspect.signature(CPGAction.__init__).parameters) - {"self", "env"}
-    assert set(cpg_env.wrappers.CPG_KWARGS) == params - {"ctrl_cost_weight"}
+    # the robot's reward weight, and the gait command its gaits keyword makes
+    assert set(cpg_env.wrappers.CPG_KWARGS) == params - {"ctrl_cost_weight", "gait_command"}
 
 
 @pytest.mark.parametrize("env_id", [*ENV_IDS, "cpg_env/Go1Foot-v0"])

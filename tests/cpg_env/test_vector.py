@@ -118,7 +118,7 @@ def test_keywords_are_those_of_make():
     single = gym.make("cpg_env/Ant-v0", gait="walk", healthy_reward=2.0)
     np.testing.assert_array_equal(envs.reset(seed=1)[0][1], single.reset(seed=2)[0])
     with pytest.raises(ValueError, match="unknown keyword"):
-        gym.make_vec("cpg_env/Ant-v0", num_envs=2, gaits="walk")
+        gym.make_vec("cpg_env/Ant-v0", num_envs=2, gait_name="walk")
     with pytest.raises(ValueError, match="does not render"):
         gym.make_vec("cpg_env/Ant-v0", num_envs=2, render_mode="rgb_array")
 
@@ -264,10 +264,13 @@ def test_sb3_adapter_equals_dummy_vec_env_with_monitor():
 
 
 def test_each_robots_task_lives_beside_its_env():
-    """One file per robot: its vector task is defined in the module of its single env."""
+    """One robot, one module: its vector task is defined in the module of its single env, or
+    in that module's ``_task`` companion (the Go1's, whose task is as long as its envs)."""
     for robot in cpg_env.ROBOTS.values():
-        assert robot.task.__module__ == robot.env_class.__module__ == robot.raw_class.__module__
-        assert robot.task.__module__.startswith("cpg_env.robots.")
+        env_module = robot.env_class.__module__
+        assert env_module == robot.raw_class.__module__
+        assert robot.task.__module__ in (env_module, f"{env_module}_task")
+        assert env_module.startswith("cpg_env.robots.")
 
 
 def test_registry_covers_every_id():
