@@ -268,6 +268,8 @@ def _foot_layer(layer: FootSpaceCPG) -> dict[str, Any]:
             "foot_radius": g.foot_radius,
             "ranges": _floats(g.ranges),
             "joints": list(g.joints),
+            "thigh_angle": g.thigh_angle,
+            "calf_angle": g.calf_angle,
         }  # fmt: skip
         for g in layer.legs.geometries
     ]

@@ -170,7 +170,8 @@ class _FootCPG:
         self.legs = Legs([
             LegGeometry(leg["name"], _array(leg["hip"]), leg["hip_offset"], leg["side"],
                         leg["thigh"], leg["calf"], leg["foot_radius"], _array(leg["ranges"]),
-                        tuple(leg["joints"]))
+                        tuple(leg["joints"]), leg.get("thigh_angle", 0.0),
+                        leg.get("calf_angle", 0.0))
             for leg in spec["legs"]
         ])  # fmt: skip
         t = spec["trajectory"]

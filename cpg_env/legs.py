@@ -1,5 +1,5 @@
-"""Kinematics of hip-thigh-calf legs (the Go1's, the A1's): geometry read from a MuJoCo model,
-analytic inverse kinematics batched over legs and time, and forward kinematics.
+"""Kinematics of hip-thigh-calf legs (the Go1's, the A1's, Spot's): geometry read from a MuJoCo
+model, analytic inverse kinematics batched over legs and time, and forward kinematics.
 
 Pure NumPy (MuJoCo is only read, in :meth:`LegGeometry.from_model`). A leg has an abduction
 joint about the trunk's x axis, then a hip-pitch and a knee joint about y; every position here
@@ -44,12 +44,17 @@ class LegGeometry:
         hip: position of the abduction joint in the trunk frame, (3,), m.
         hip_offset: distance from the abduction axis to the thigh's plane, m (> 0).
         side: +1 for a left leg (the thigh lies at +y of its hip), -1 for a right one.
-        thigh: hip-pitch joint to knee joint, m.
+        thigh: hip-pitch joint to knee joint, m (the length of the link vector).
         calf: knee joint to the foot's centre, m.
         foot_radius: radius of the foot sphere, m (the sole is this far below the centre).
         ranges: ``(3, 2)`` joint ranges (low, high) in rad: abduction, hip pitch, knee. The
             knee range lies on one side of zero; its sign is the side the knee bends to.
         joints: names of the abduction, hip-pitch and knee joints (empty if not from a model).
+        thigh_angle, calf_angle: the direction of the thigh's and the calf's link vector at zero
+            joint angles, rad about y from straight down (0 for the Go1's, whose knee and foot
+            lie straight below the joint before them; Spot's knee sits 2.5 cm ahead of its
+            hip-pitch joint: -0.078). A link at angle ``a`` points along ``(-sin a, -cos a)``
+            in the leg's plane ``(x, z)``.
     """
 
     name: str
@@ -61,6 +66,8 @@ class LegGeometry:
     foot_radius: float
     ranges: FloatArray
     joints: tuple[str, ...] = ()
+    thigh_angle: float = 0.0
+    calf_angle: float = 0.0
 
     @classmethod
     def from_model(
@@ -75,33 +82,38 @@ class LegGeometry:
 
         The hip body's parent is the trunk; each of the three bodies carries one hinge at its
         origin (abduction about x, pitch and knee about y) and no rotation of its own; the thigh
-        sits at ``(0, +-hip_offset, 0)`` of the hip, the calf at ``(0, 0, -thigh)`` of the thigh
-        and the foot geom (a sphere) at ``(0, 0, -calf)`` of the calf. That is Menagerie's Go1
-        and A1; any other layout is refused by name.
+        sits at ``(0, +-hip_offset, 0)`` of the hip, the calf at ``(x, 0, z)`` of the thigh
+        (``z < 0``) and the foot geom (a sphere) at ``(x, 0, z)`` of the calf. That is
+        Menagerie's Go1 and A1 (``x = 0``) and Spot; any other layout is refused by name.
 
         Args:
             model: the model.
-            leg: the leg's name, substituted for ``{leg}`` in ``bodies`` and ``foot``.
+            leg: the leg's name, substituted for ``{leg}`` in ``bodies`` and ``foot`` (and
+                upper-cased for ``{LEG}``: Spot's ``fl_uleg`` ends in the foot ``FL``).
             bodies: names of the hip, thigh and calf bodies.
             foot: name of the foot geom.
         """
-        hip, thigh, calf = (model.body(b.format(leg=leg)) for b in bodies)
-        geom = model.geom(foot.format(leg=leg))
+        hip, thigh, calf = (model.body(b.format(leg=leg, LEG=leg.upper())) for b in bodies)
+        geom = model.geom(foot.format(leg=leg, LEG=leg.upper()))
         cls._check_layout(model, leg, (hip, thigh, calf), geom)
         joints = [int(model.body_jntadr[body.id]) for body in (hip, thigh, calf)]
         ranges = np.array(model.jnt_range[joints], dtype=float)
         ranges[~model.jnt_limited[joints].astype(bool)] = (-np.pi, np.pi)
         y = float(model.body_pos[thigh.id][1])
+        knee_x, _, knee_z = (float(v) for v in model.body_pos[calf.id])
+        foot_x, _, foot_z = (float(v) for v in model.geom_pos[geom.id])
         return cls(
             name=leg,
             hip=np.array(model.body_pos[hip.id], dtype=float),
             hip_offset=abs(y),
             side=float(np.sign(y)),
-            thigh=float(-model.body_pos[calf.id][2]),
-            calf=float(-model.geom_pos[geom.id][2]),
+            thigh=float(np.hypot(knee_x, knee_z)),
+            calf=float(np.hypot(foot_x, foot_z)),
             foot_radius=float(model.geom_size[geom.id][0]),
             ranges=ranges,
             joints=tuple(model.joint(j).name for j in joints),
+            thigh_angle=float(np.arctan2(-knee_x, -knee_z)),
+            calf_angle=float(np.arctan2(-foot_x, -foot_z)),
         )
 
     @staticmethod
@@ -123,11 +135,12 @@ class LegGeometry:
                 problems.append(f"body {body.name!r} must not be rotated")
         expected = {
             thigh.name: (model.body_pos[thigh.id], (0, 2), "(0, +-hip_offset, 0)"),
-            calf.name: (model.body_pos[calf.id], (0, 1), "(0, 0, -thigh)"),
-            f"geom {geom.name}": (model.geom_pos[geom.id], (0, 1), "(0, 0, -calf)"),
+            calf.name: (model.body_pos[calf.id], (1,), "(x, 0, z) with z < 0"),
+            f"geom {geom.name}": (model.geom_pos[geom.id], (1,), "(x, 0, z) with z < 0"),
         }
         for what, (pos, zeros, shape) in expected.items():
-            if np.abs(pos[list(zeros)]).max() > _ZERO:
+            below = len(zeros) == 2 or pos[2] < 0.0
+            if np.abs(pos[list(zeros)]).max() > _ZERO or not below:
                 problems.append(f"{what} must be at {shape}, got {pos.tolist()}")
         if model.body_parentid[thigh.id] != hip.id or model.body_parentid[calf.id] != thigh.id:
             problems.append("the bodies must be a chain hip -> thigh -> calf")
@@ -169,8 +182,17 @@ class Legs:
         self.calf = l3 = np.array([leg.calf for leg in legs])
         self.foot_radius = np.array([leg.foot_radius for leg in legs])
         self.ranges = np.array([leg.ranges for leg in legs], dtype=float)  # (legs, 3, 2)
+        # The formulas below are the Go1's, on "effective" angles that measure each link from
+        # straight down: e2 = q2 + thigh_angle, e3 = q3 + calf_angle - thigh_angle (all zero
+        # shifts for the Go1, so its angles are exactly the joints').
+        self.thigh_angle = np.array([leg.thigh_angle for leg in legs], dtype=float)
+        self.calf_angle = np.array([leg.calf_angle for leg in legs], dtype=float)
+        self._shift = np.stack(
+            [np.zeros(len(legs)), self.thigh_angle, self.calf_angle - self.thigh_angle], axis=1
+        )  # (legs, 3): effective = joint + shift
+        self._shifted = bool(np.any(self._shift))
         self._check()
-        knee = self.ranges[:, 2]
+        knee = self._eff_ranges[:, 2]
         self.knee_sign = np.where(knee[:, 1] <= 0.0, -1.0, 1.0)
         bend = np.sort(np.abs(knee), axis=1)  # |knee| range, (legs, 2)
         # Hip-to-foot distance in the leg's plane, by the law of cosines; it falls as |knee|
@@ -189,10 +211,12 @@ class Legs:
             raise ValueError(f"side must be +1 (left) or -1 (right), got {self.side.tolist()}")
         if self.ranges.shape[1:] != (3, 2) or np.any(self.ranges[..., 1] < self.ranges[..., 0]):
             raise ValueError(f"ranges must be (3, 2) with low <= high, got {self.ranges.tolist()}")
-        knee = self.ranges[:, 2]
+        self._eff_ranges = self.ranges + self._shift[..., None]
+        knee = self._eff_ranges[:, 2]  # the knee's angle between the two links
         if np.any((knee[:, 0] < 0) & (knee[:, 1] > 0)) or np.any(np.abs(knee) > np.pi):
             raise ValueError(
-                f"each knee range must lie within [-pi, 0] or [0, pi], got {knee.tolist()}"
+                "each knee range (the angle between the links) must lie within [-pi, 0] or "
+                f"[0, pi], got {knee.tolist()}"
             )
         if np.any(self.ranges[:, 1, 1] - self.ranges[:, 1, 0] >= TWO_PI):
             raise ValueError("each hip-pitch range must be narrower than 2 pi")
@@ -205,7 +229,7 @@ class Legs:
     def fk(self, q: ArrayLike) -> FloatArray:
         """Foot centres ``(..., legs, 3)`` in the trunk frame of joint angles ``(..., legs, 3)``."""
         q = np.asarray(q, dtype=float)
-        q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
+        q1, q2, q3 = q[..., 0], q[..., 1] + self._shift[:, 1], q[..., 2] + self._shift[:, 2]
         x = -self.thigh * np.sin(q2) - self.calf * np.sin(q2 + q3)
         z = -self.thigh * np.cos(q2) - self.calf * np.cos(q2 + q3)
         c, s = np.cos(q1), np.sin(q1)
@@ -225,7 +249,7 @@ class Legs:
         """
         p = np.asarray(target, dtype=float) - self.hip
         px, py, pz = p[..., 0], p[..., 1], p[..., 2]
-        y0, low, high = self._offset_y, self.ranges[..., 0], self.ranges[..., 1]
+        y0, low, high = self._offset_y, self._eff_ranges[..., 0], self._eff_ranges[..., 1]
 
         # Abduction: rotating the thigh's plane offset (y0, z') by q1 about x gives (py, pz).
         plane_sq = py * py + pz * pz - y0 * y0
@@ -261,10 +285,13 @@ class Legs:
         q2 = np.where(above, np.where(nearer_low, low[:, 1], high[:, 1]), q2)
         q = np.empty((*q1.shape, 3))  # filled by column: a third of np.stack's cost here
         q[..., 0], q[..., 1], q[..., 2] = q1, q2, q3
+        if self._shifted:  # back to joint angles, within the ranges despite the rounding
+            q -= self._shift
+            q = np.minimum(np.maximum(q, self.ranges[..., 0]), self.ranges[..., 1])
         return IKResult(q, projected)
 
     def plane_height(self, q: ArrayLike) -> FloatArray:
         """The foot's height below the abduction axis in the leg's plane, ``(..., legs)``, m:
         negative on the branch :meth:`ik` solves for (tests sample targets with it)."""
-        q = np.asarray(q, dtype=float)
+        q = np.asarray(q, dtype=float) + self._shift
         return -self.thigh * np.cos(q[..., 1]) - self.calf * np.cos(q[..., 1] + q[..., 2])

@@ -1,4 +1,5 @@
-"""Leg kinematics (cpg_env.legs) against MuJoCo's own forward kinematics of Menagerie's Go1.
+"""Leg kinematics (cpg_env.legs) against MuJoCo's own forward kinematics of Menagerie's Go1 (and
+of its Boston Dynamics Spot, whose knees sit ahead of their hip-pitch joints).
 
 The oracle is MuJoCo: joint angles go into ``qpos``, ``mj_kinematics`` places the bodies, and the
 foot geom's centre is read back in the trunk frame, with the trunk at a random pose. Reachable
@@ -21,11 +22,16 @@ LEGS = ("FR", "FL", "RR", "RL")
 GO1_XML = "mujoco/playground/assets/mujoco_menagerie/unitree_go1/go1.xml"
 
 
-def go1_xml() -> Path:
+SPOT_XML = "mujoco/playground/assets/mujoco_menagerie/boston_dynamics_spot/spot.xml"
+SPOT = {"names": ("fl", "fr", "hl", "hr"), "bodies": ("{leg}_hip", "{leg}_uleg", "{leg}_lleg"),
+        "foot": "{LEG}"}  # fmt: skip
+
+
+def go1_xml(path: str = GO1_XML) -> Path:
     found = importlib.util.find_spec("envpool_assets_mujoco_large")
     if found is None or not found.submodule_search_locations:
         pytest.skip("the Go1 model needs envpool-assets-mujoco-large (pip install -e '.[go1]')")
-    return Path(next(iter(found.submodule_search_locations))) / GO1_XML
+    return Path(next(iter(found.submodule_search_locations))) / path
 
 
 @pytest.fixture(scope="module")
@@ -159,3 +165,61 @@ def test_a_leg_of_another_layout_is_refused():
     refused = r"leg 'L' is not a hip-thigh-calf leg: L_thigh must be at"
     with pytest.raises(ValueError, match=refused):
         LegGeometry.from_model(mujoco.MjModel.from_xml_string(xml), "L")
+
+
+# ---------------------------------------------------------------------------- Spot
+@pytest.fixture(scope="module")
+def spot():
+    model = mujoco.MjModel.from_xml_path(str(go1_xml(SPOT_XML)))
+    kwargs = {k: v for k, v in SPOT.items() if k != "names"}
+    return model, Legs.from_model(model, SPOT["names"], **kwargs)
+
+
+def spot_feet(model, q):
+    """MuJoCo's foot centres of Spot in its trunk frame ("body"), the trunk at the origin."""
+    data = mujoco.MjData(model)
+    feet = [model.geom(leg.upper()).id for leg in SPOT["names"]]
+    out = np.empty_like(q)
+    for k, angles in enumerate(q):
+        data.qpos[:7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        data.qpos[7:] = angles.reshape(-1)
+        mujoco.mj_kinematics(model, data)
+        out[k] = data.geom_xpos[feet] - data.xpos[model.body("body").id]
+    return out
+
+
+def test_spot_geometry_has_its_knees_ahead_of_the_hips(spot):
+    _, legs = spot
+    np.testing.assert_allclose(legs.thigh, np.hypot(0.025, 0.32))
+    np.testing.assert_allclose(legs.thigh_angle, np.arctan2(-0.025, 0.32))
+    np.testing.assert_allclose([legs.calf, legs.calf_angle], [[0.3365] * 4, [0.0] * 4])
+    np.testing.assert_array_equal(legs.side, [1, -1, 1, -1])
+
+
+def test_spot_fk_and_ik_match_mujoco(spot):
+    model, legs = spot
+    rng = np.random.default_rng(7)
+    q = rng.uniform(legs.ranges[..., 0], legs.ranges[..., 1], (100, 4, 3))
+    np.testing.assert_allclose(legs.fk(q), spot_feet(model, q), rtol=0, atol=1e-12)
+    q = q[(legs.plane_height(q) < -0.01).all(axis=1)]  # every leg on the IK's branch
+    assert len(q) >= 10
+    targets = spot_feet(model, q)
+    solved, projected = legs.ik(targets)
+    assert not projected.any()
+    assert np.linalg.norm(spot_feet(model, solved) - targets, axis=-1).max() < 1e-6
+    np.testing.assert_allclose(solved, q, rtol=0, atol=1e-9)
+    # negative control: the knee read as straight below its hip pitch misses by centimetres
+    straight = Legs([dataclasses.replace(g, thigh_angle=0.0) for g in legs.geometries])
+    wrong, _ = straight.ik(targets)
+    assert np.linalg.norm(spot_feet(model, wrong) - targets, axis=-1).max() > 0.01
+
+
+def test_spot_targets_out_of_reach_stay_within_the_ranges(spot):
+    model, legs = spot
+    rng = np.random.default_rng(8)
+    directions = rng.normal(size=(200, 4, 3))
+    directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
+    far = legs.hip + directions * rng.uniform(1.0, 50.0, (200, 4, 1))
+    q, projected = legs.ik(far)
+    assert projected.all() and np.all(np.isfinite(q))
+    assert np.all(q >= legs.ranges[..., 0]) and np.all(q <= legs.ranges[..., 1])
