@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,18 @@ EARLIER = {
     "prior_cpg_logstd_m1": "prior + foot-space CPG, log_std -1",
 }
 SHOWN = {**ARMS, **EARLIER}
+# The two prior arms under CrossQ (configs/go1_prior_<arm>_crossq.yaml), at off-policy budgets.
+OFF_POLICY = {
+    "prior_raw_crossq": "prior + joint residuals, CrossQ",
+    "prior_cpg_crossq": "prior + foot-space CPG, CrossQ",
+}
+OFF_POLICY_TEXT = (
+    "The two prior arms under CrossQ (sb3-contrib; `configs/go1_prior_<arm>_crossq.yaml`: one "
+    "env, one gradient step per env step after 5000 random ones, untuned), at the budgets "
+    "off-policy learners are run at on a CPU (Gait in Eight: 2e4 steps). Scored on the same "
+    "suite; wall time is the training's on one core of the 2-core machine, beside another run. "
+    "PPO's rows above start at 100k."
+)
 TUNING_TEXT = (
     "Under the protocol of [benchmarks.md](benchmarks.md): the same trials for both prior "
     "arms, seed 100 (not a benchmark seed), each scored on the command suite (planar error "
@@ -72,10 +85,12 @@ REFERENCES = {
 }
 
 
-def runs(out: Path) -> dict[str, dict[int, dict[int, dict[str, Any]]]]:
+def runs(
+    out: Path, variants: Mapping[str, str] = SHOWN
+) -> dict[str, dict[int, dict[int, dict[str, Any]]]]:
     """``{variant: {seed: {checkpoint: record}}}`` of the current configs."""
     found: dict[str, dict[int, dict[int, dict[str, Any]]]] = {}
-    for variant in SHOWN:
+    for variant in variants:
         sha = config_sha(variant_config("go1", variant, 0, 1))
         per_seed: dict[int, dict[int, dict[str, Any]]] = {}
         for seed in SEEDS:
@@ -324,6 +339,27 @@ def figure(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[st
     plt.close(fig)
 
 
+def off_policy_table(found: dict[str, dict[int, dict[int, dict[str, Any]]]]) -> str:
+    """Each CrossQ arm at each of its checkpoints: IQMs over seeds, and the median training
+    wall time; empty without runs."""
+    lines = [
+        "| arm | steps | seeds | planar error (m/s) | yaw-rate error (rad/s) | fallen | "
+        "training wall time, median (s) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for variant, name in OFF_POLICY.items():
+        steps = sorted({s for by_step in found.get(variant, {}).values() for s in by_step})
+        for step in steps:
+            records = at(found[variant], step)
+            wall = float(np.median([r["train_wall_s"] for r in records]))
+            lines.append(
+                f"| {name} | {step:,} | {len(records)} | {_cell(records, LIN)} | "
+                f"{_cell(records, YAW)} | {_cell(records, 'fall_rate', 100.0, '.1f')} % | "
+                f"{wall:.0f} |"
+            )
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
 def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
     """The README's table: every arm at 1M, the prior arms at 3M (IQM over seeds), and the
     references."""
@@ -364,6 +400,9 @@ def main(argv: list[str] | None = None) -> int:
         reach_table(found),
         targets(found, refs),
     ]
+    off_policy = off_policy_table(runs(args.out, OFF_POLICY))
+    if off_policy:
+        parts += ["#### Off-policy: CrossQ at small budgets", OFF_POLICY_TEXT, off_policy]
     tuning = tuning_table(args.out)
     if tuning:
         parts += ["#### Tuning the prior arms", TUNING_TEXT, tuning]

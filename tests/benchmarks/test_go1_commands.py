@@ -67,3 +67,15 @@ def test_records_of_another_config_are_left_out(tmp_path):
     record["config_sha"] = "0000000000"
     path.write_text(json.dumps(record) + "\n")
     assert go1_commands.runs(tmp_path)["prior_cpg"] == {}
+
+
+@pytest.mark.slow  # rliable's bootstraps
+def test_the_off_policy_table_shows_each_crossq_checkpoint(tmp_path):
+    assert go1_commands.off_policy_table(go1_commands.runs(tmp_path, go1_commands.OFF_POLICY)) == ""
+    for seed in (1, 2):
+        write(tmp_path, "prior_cpg_crossq", seed, {20_000: 0.3, 50_000: 0.2})
+    table = go1_commands.off_policy_table(go1_commands.runs(tmp_path, go1_commands.OFF_POLICY))
+    rows = [line for line in table.splitlines() if "CrossQ" in line]
+    assert len(rows) == 2  # the CPG arm's two checkpoints; the twin has no runs
+    assert rows[1].startswith("| prior + foot-space CPG, CrossQ | 50,000 | 2 | 0.200 [0.200")
+    assert rows[1].endswith("| 50 |")  # median wall time of the records (step / 1000)
