@@ -45,6 +45,8 @@ PUBLISHED_RAW_1M = {
     "swimmer": 280.0, "swimmer5": 280.0, "halfcheetah": 5000.0, "ant": 1300.0,
     "hopper": 2400.0, "walker2d": 3400.0,
 }  # fmt: skip
+# The budget of the published returns: the aggregate over robots takes those with runs to it.
+FULL_BUDGET = 1_000_000
 
 
 def load_scores(
@@ -335,22 +337,27 @@ def _plot(
 def aggregate_section(out: Path) -> list[str]:
     """The benchmark robots of :data:`PUBLISHED_RAW_1M` at once, scores normalised by the raw
     arm's IQM at its last checkpoint (a robot of its own task, the Go1, is reported apart)."""
-    per_robot = {}
+    per_robot, short = {}, []
     for robot in (r for r in ROBOT_KEYS if r in PUBLISHED_RAW_1M):
         curves = {arm: load_scores(out, robot, arm) for arm in ARMS}
-        if not curves["raw"]:
-            return []
+        if not curves["raw"] or max(curves["raw"]) < FULL_BUDGET:
+            short.append(robot)  # no runs to 1M yet: the steps common to all would stop short
+            continue
         last = max(curves["raw"])
         norm = iqm_ci(np.array(list(curves["raw"][last].values())))[0]
         per_robot[robot] = (curves, norm, last)
+    if len(per_robot) < 2:
+        return []
     steps = sorted(
         set.intersection(*(set(c["cpg"]) & set(c["raw"]) for c, _, _ in per_robot.values()))
     )
     lines = [
         "### All robots",
         "",
-        "The four benchmark robots (the Go1's task has no published reference); scores divided "
-        "by each robot's raw IQM at its last checkpoint ("
+        f"The {len(per_robot)} benchmark robots with runs to {FULL_BUDGET:,} steps (the Go1's "
+        "task has no published reference"
+        + (f"; {', '.join(short)} left out until they have them" if short else "")
+        + "); scores divided by each robot's raw IQM at its last checkpoint ("
         + ", ".join(f"{r} {n:.1f} at {last:,}" for r, (_, n, last) in per_robot.items())
         + "); seeds common to all robots.",
         "",

@@ -208,3 +208,21 @@ def test_a_report_of_another_results_folder_stays_in_it(tmp_path):
     assert [p.name for p in tmp_path.glob("*.png")] == ["learning_swimmer.png"]
     assert {p: p.read_bytes() for p in docs} == docs
     assert figure.read_bytes() == figure_bytes
+
+
+@pytest.mark.slow  # bootstraps at the report's 2000 resamples
+def test_the_aggregate_leaves_out_robots_without_runs_to_the_full_budget(tmp_path):
+    """Two robots with 1M runs and one stopped at 200k: the aggregate keeps its 1M row and
+    names the short robot, instead of stopping at the steps all three share."""
+    for seed in (0, 1):
+        for robot in ("swimmer", "ant", "hopper"):
+            for step in (50_000, 200_000, 1_000_000):
+                if robot == "hopper" and step > 200_000:
+                    continue
+                for arm, score in (("cpg", 2.0 + seed), ("raw", 1.0 + seed)):
+                    _record(tmp_path, robot, arm, seed, step, mean_return=score * step / 1e5)
+    text = "\n".join(report.aggregate_section(tmp_path))
+    assert "The 2 benchmark robots with runs to 1,000,000 steps" in text
+    left_out = text.split("published reference; ")[1].split(" left out until they have them")[0]
+    assert "hopper" in left_out.split(", ") and "ant" not in left_out.split(", ")
+    assert "| 1,000,000 |" in text and "| 200,000 |" in text
