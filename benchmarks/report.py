@@ -76,8 +76,8 @@ def tracking_lines(out: Path, robot: str, targets: list[str]) -> list[str]:
     whose records have them (the Go1); nothing for the others."""
     data = {(key, arm): load_scores(out, robot, arm, key) for key, *_ in TRACKING for arm in ARMS}
     steps = sorted(set().union(*(set(v) for v in data.values())))
-    if not steps:
-        return []
+    if not steps or not any(data[(TRACKING[0][0], arm)] for arm in ARMS):
+        return []  # falls alone (the Hopper's) are no velocity tracking
     header = " | ".join(f"{arm} {label}" for _, label, _ in TRACKING for arm in ARMS)
     lines = [
         "",
@@ -280,8 +280,12 @@ def _smoothness_lines(out: Path, robot: str, summary: dict[str, Any]) -> list[st
         lines.append(
             f"| {arm} | " + " | ".join(fmt.format(mean[arm][k]) for k, _, fmt in keys) + " |"
         )
-    ratio = {k: mean["raw"][k] / mean["cpg"][k] for k in compared if mean["cpg"][k] > 0}
-    cells = [f"{ratio.get(k, float('nan')):.1f}x" if k in compared else "" for k, *_ in keys[1:]]
+    ratio = {
+        k: mean["raw"][k] / mean["cpg"][k]
+        for k in compared
+        if mean["cpg"][k] > 0 and np.isfinite(mean["raw"][k]) and np.isfinite(mean["cpg"][k])
+    }  # a cost of transport of inf (an episode that did not move forward) has no ratio
+    cells = [f"{ratio[k]:.1f}x" if k in ratio else "" for k, *_ in keys[1:]]
     lines.append("| raw / CPG | | " + " | ".join(cells) + " |")
     sm_ok = ratio.get("mean_smoothness_sm", 0) >= 5
     cot_ok = mean["cpg"]["mean_cost_of_transport"] < mean["raw"]["mean_cost_of_transport"]
