@@ -218,6 +218,7 @@ class ActionMap:
         ctrl_mid, ctrl_half: torque mode: ``ctrl = ctrl_mid + ctrl_half * x`` (else None).
         actuator_order: the permutation from channel to actuator order (None: the same).
         init_phase: ``"random"`` or the fixed phases of a reset, rad.
+        rest_offset: the offset states of a reset, per channel (None: zero).
         kp, kd: position mode: the servos' gains per channel (else None).
     """
 
@@ -236,6 +237,7 @@ class ActionMap:
         kp: Any,
         kd: Any,
         init_phase: Any,
+        rest_offset: Any = None,
     ) -> None:
         self.mode = mode
         self.actuators = actuators
@@ -252,6 +254,9 @@ class ActionMap:
         self.init_phase = init_phase
         if not (isinstance(init_phase, str) and init_phase == "random"):
             self.init_phase = _values("init_phase", init_phase, n)
+        self.rest_offset: FloatArray | None = None
+        if rest_offset is not None:
+            self.rest_offset = _values("rest_offset", rest_offset, n)
         self.kp: FloatArray | None = None
         self.kd: FloatArray | None = None
         self.ctrl_mid: FloatArray | None = None

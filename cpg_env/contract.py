@@ -243,6 +243,7 @@ def _joint_layer(layer: CPGAction) -> dict[str, Any]:
         "init_phase": {"kind": "uniform", "phases": None}
         if isinstance(init, str)
         else {"kind": "fixed", "phases": _floats(init)},
+        "rest_offset": None if amap.rest_offset is None else _floats(amap.rest_offset),
         "action_blocks": _action_blocks(amap.layout),
         "gait": layer.gait,
         "gait_command": None,

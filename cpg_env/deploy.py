@@ -120,6 +120,8 @@ class _JointCPG:
         order = spec["actuator_order"]
         self.order = None if order is None else np.asarray(order, dtype=int)
         self.init_phase = spec["init_phase"]
+        rest = spec.get("rest_offset")  # absent from contracts written before it
+        self.rest_offset = None if rest is None else _array(rest)
         self.frame_skip = frame_skip
         #: the gait command (None without one): the gaits and each one's shifts, as given
         self.gait_command = spec.get("gait_command")
@@ -137,7 +139,7 @@ class _JointCPG:
     def reset(self, phase: FloatArray | None, rng: np.random.Generator, command: Any) -> None:
         phase = _draw_phase(self.init_phase, self.n, rng) if phase is None else phase
         self.cpg.set_inputs(self.u0, validate=False)
-        self.cpg.reset(phase, at_rest=True)
+        self.cpg.reset(phase, at_rest=True, rest_offset=self.rest_offset)
 
     def features(self) -> FloatArray:
         state, n = self.cpg.state[0], self.n

@@ -172,7 +172,8 @@ class CPGVectorEnv(RobotVectorEnv):
             drawn = np.array(self._gait_pending, dtype=np.int64).reshape(-1, 2)
             self._gait_pending.clear()
             self.gait_schedule.reset(rows, drawn[:, 0], drawn[:, 1])
-        self.cpg.reset(np.array(extra), at_rest=True, rows=rows)
+        rest = self.action_map.rest_offset
+        self.cpg.reset(np.array(extra), at_rest=True, rows=rows, rest_offset=rest)
 
     def _after_task_step(self, info: dict[str, Any], stepping: IntArray | None) -> None:
         if self.gait_schedule is not None:

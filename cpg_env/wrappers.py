@@ -110,6 +110,11 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             motors, optional for servos (default: the servo's own).
         init_phase: ``"random"`` (uniform in [0, 2 pi) from the env's ``np_random``) or fixed
             phases in rad.
+        rest_offset: where each channel's offset state starts at reset (one value or one per
+            channel, the outputs' unit); None starts it at 0, so that the outputs ramp up from 0
+            to the offset targets. In position mode, the robot's standing pose keeps the first
+            servo targets where the robot stands (Spot: without it, the targets drop from home
+            to straight legs at reset and its 500 N m/rad servos throw it up).
         ctrl_cost_weight: weight of the control cost; default the env's ``_ctrl_cost_weight``.
         gait_command: the gait as part of the command, made by the robot's ``gaits`` keyword
             (:func:`cpg_env.robots.task.with_gaits`): ``gaits`` (names), ``patterns`` (each
@@ -151,6 +156,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         kp: Any = None,
         kd: Any = None,
         init_phase: Any = "random",
+        rest_offset: Any = None,
         ctrl_cost_weight: float | None = None,
         gait_command: Mapping[str, Any] | None = None,
     ) -> None:
@@ -177,7 +183,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
         self.action_map = amap = ActionMap(
             model, self.cpg, actuators, mode=mode, amplitude=amplitude, frequency=frequency,
             phase_shift=phase_shift, offset=offset, per_channel_frequency=per_channel_frequency,
-            kp=kp, kd=kd, init_phase=init_phase,
+            kp=kp, kd=kd, init_phase=init_phase, rest_offset=rest_offset,
         )  # fmt: skip
         self.actuators, self.channels = amap.actuators, amap.channels
         self.n_channels = amap.n_channels
@@ -349,7 +355,7 @@ class CPGAction(gym.Wrapper, gym.utils.EzPickle):
             self._follow_schedule()
         phase = self.action_map.draw_phase(self.np_random)
         self.cpg.set_inputs(self.action_map.u0, validate=False)
-        self.cpg.reset(phase, at_rest=True)
+        self.cpg.reset(phase, at_rest=True, rest_offset=self.action_map.rest_offset)
         info["cpg_state"] = state = self.cpg.state[0]
         return self._observation(obs, state), info
 

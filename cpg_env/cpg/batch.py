@@ -236,12 +236,14 @@ class BatchCPG(Network):
         *,
         at_rest: bool = False,
         rows: ArrayLike | None = None,
+        rest_offset: ArrayLike | None = None,
     ) -> None:
         """Reset the state of every row, or of ``rows`` only (indices or a boolean mask).
 
         As :meth:`CPG.reset`: ``phi = init_phi``, rates zero, amplitudes and offsets at their
-        targets (at zero with ``at_rest=True``). ``init_phi`` is a scalar, ``(n,)``, or one row
-        per reset row, ``(len(rows), n)``. The other rows are left exactly as they were.
+        targets (at zero with ``at_rest=True``, or at ``rest_offset``, a scalar or ``(n,)``).
+        ``init_phi`` is a scalar, ``(n,)``, or one row per reset row, ``(len(rows), n)``. The
+        other rows are left exactly as they were.
         """
         cols = np.arange(self._rows) if rows is None else np.arange(self._rows)[np.asarray(rows)]
         value = 0.0 if init_phi is None else init_phi
@@ -253,7 +255,12 @@ class BatchCPG(Network):
             phi = super()._columns("init_phi", arr, self.n)[:, : cols.size]
         self._phi[:, cols] = phi
         self._r[:, cols] = 0.0 if at_rest else self._R[:, cols]
-        self._delta[:, cols] = 0.0 if at_rest else self._offset[:, cols]
+        if not at_rest:
+            self._delta[:, cols] = self._offset[:, cols]
+        elif rest_offset is None:
+            self._delta[:, cols] = 0.0
+        else:
+            self._delta[:, cols] = super()._columns("rest_offset", rest_offset, self.n)[:, :1]
         self._h[:, cols] = self._kappa_col * self._y[:, cols]  # y' = 0
         self._wrap_rows(cols)
 

@@ -306,16 +306,25 @@ class Network:
         self._dirty = True
 
     # ---------------------------------------------------------------- state
-    def reset(self, init_phi: ArrayLike | None = None, *, at_rest: bool = False) -> None:
+    def reset(
+        self,
+        init_phi: ArrayLike | None = None,
+        *,
+        at_rest: bool = False,
+        rest_offset: ArrayLike | None = None,
+    ) -> None:
         """Reset the state: ``phi = init_phi`` (default zeros), rates zero.
 
         Amplitudes and offset states start at their targets, or at zero with ``at_rest=True``
-        (a robot then starts still and ramps up smoothly).
+        (a robot then starts still and ramps up smoothly); with ``at_rest`` and
+        ``rest_offset`` (a scalar or ``(n,)``) the offset states start there instead of zero
+        (a position-controlled robot's outputs then start at its standing pose).
         """
         phi = self._columns("init_phi", 0.0 if init_phi is None else init_phi, self.n)
         self._phi[...] = phi
         self._r[...] = 0.0 if at_rest else self._R
-        self._delta[...] = 0.0 if at_rest else self._offset
+        rest = 0.0 if rest_offset is None else self._columns("rest_offset", rest_offset, self.n)
+        self._delta[...] = rest if at_rest else self._offset
         np.multiply(self._kappa_col, self._y, out=self._h)  # y' = 0
         self._wrap()
 

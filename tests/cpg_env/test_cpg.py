@@ -688,3 +688,31 @@ def test_import_loads_no_mujoco(module):
     code = f"import sys, {module}; assert 'mujoco' not in sys.modules, sorted(sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_reset_at_rest_can_start_the_offsets_at_a_given_pose():
+    """With ``rest_offset`` the offsets start there (amplitudes at zero) and then follow the
+    critically damped approach to their targets, ``delta'' = b (b/4 (c - delta) - delta')``:
+    ``delta(t) = c + (d0 - c)(1 + b t / 2) e^(-b t / 2)``, the closed form written here."""
+    b, dt, rest, target = 4.0, 0.01, np.array([1.0, -1.8]), np.array([0.5, -1.2])
+    cpg = CPG(2, R=0.3, omega=2.0, mu=1.0, a=5.0, b=b, dt=dt, offset=target)
+    cpg.reset([0.0, 1.0], at_rest=True, rest_offset=rest)
+    np.testing.assert_array_equal(cpg.delta[:, 0], rest)
+    np.testing.assert_array_equal(cpg.r[:, 0], 0.0)
+    np.testing.assert_allclose(cpg.output()[:, 0], rest, rtol=0, atol=1e-15)  # r = 0
+    for k in range(1, 30):
+        cpg.update()
+        t = k * dt
+        closed = target + (rest - target) * (1 + b * t / 2) * np.exp(-b * t / 2)
+        np.testing.assert_allclose(cpg.delta[:, 0], closed, rtol=0, atol=1e-12)
+    cpg.reset(at_rest=True)  # without it: zero, as before
+    np.testing.assert_array_equal(cpg.delta[:, 0], 0.0)
+    batch = BatchCPG(2, R=0.3, omega=2.0, mu=1.0, a=5.0, b=b, dt=dt, offset=target, batch_size=3)
+    batch.reset(0.0, at_rest=True)
+    batch.reset(0.0, at_rest=True, rows=[1], rest_offset=rest)
+    np.testing.assert_array_equal(batch.state[1, 4:6], rest)  # [phi | r | delta | ...]
+    np.testing.assert_array_equal(batch.state[[0, 2], 4:6], 0.0)
+    with pytest.raises(ValueError, match=r"rest_offset must be .*got shape \(3,\)"):
+        cpg.reset(at_rest=True, rest_offset=[0.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match="rest_offset"):
+        cpg.reset(at_rest=True, rest_offset=[0.0, np.nan])
