@@ -237,3 +237,10 @@ walker2d:
   raw_logstd_m1: {arm: raw, set: [ppo.policy_kwargs.log_std_init=-1]}
   cpg_fast_offsets: {arm: cpg, set: [env_kwargs.b=80.0]}
   raw_lr2x: {arm: raw, set: [~ppo.policy_kwargs, ppo.learning_rate=1.010082e-4]}
+
+spot:
+  # Command following on Playground's command schedule, evaluated on the command suite
+  # (agents.commands), as the Go1's arms: the foot-space CPG with learned step directions
+  # (configs/spotfoot_cpg.yaml) and the joint-target twin around home (configs/spot_raw.yaml).
+  cmd_steer: {arm: cpg, config: spotfoot_cpg, suite: true}
+  cmd_raw: {arm: raw, suite: true}

@@ -109,7 +109,9 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
     Args:
         env: the robot: a Gymnasium ``MujocoEnv`` that steps through ``do_simulation``, with a
             position servo on every leg joint.
-        legs: the legs' names (read by :meth:`Legs.from_model`) or a :class:`Legs`.
+        legs: the legs' names (read by :meth:`Legs.from_model`, with the body and foot names'
+            formats of the robot's ``leg_layout`` where it has one) or a :class:`Legs`; None
+            takes the robot's ``leg_names`` (:data:`QUADRUPED_LEGS` if it has none).
         gait: a phase pattern of :data:`GAITS` (four legs FR, FL, RR, RL), or None to learn
             the phase shifts of :data:`LEG_COUPLING` in ``[-pi, pi]``.
         amplitude: range of CPG-RL's ``mu``, the amplitude target (dimensionless).
@@ -151,7 +153,7 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
         self,
         env: gym.Env,
         *,
-        legs: Sequence[str] | Legs = QUADRUPED_LEGS,
+        legs: Sequence[str] | Legs | None = None,
         gait: str | None = "trot",
         amplitude: Mapping[str, Any] | None = None,
         frequency: Mapping[str, Any] | None = None,
@@ -178,7 +180,11 @@ class FootSpaceCPG(gym.Wrapper, gym.utils.EzPickle):
             raise ValueError(f"env must be a Gymnasium MujocoEnv, got {type(robot).__name__}")
         self._model, self._data = robot.model, robot.data
         self._frame_skip = int(robot.frame_skip)
-        self.legs = legs if isinstance(legs, Legs) else Legs.from_model(robot.model, legs)
+        if legs is None:
+            legs = tuple(getattr(robot, "leg_names", QUADRUPED_LEGS))
+        if not isinstance(legs, Legs):
+            legs = Legs.from_model(robot.model, legs, **getattr(robot, "leg_layout", {}))
+        self.legs = legs
         n = len(self.legs.names)
         #: the actuator of each leg joint, in leg order
         self.servos = self._leg_servos(robot.model)

@@ -82,6 +82,8 @@ class Robot:
             go to ``gymnasium.make``.
         preset_keys: keywords of ``cpg_settings`` beyond CPGAction's (the Ant's ``gait``).
         foot_open_loop: the foot-space open loop's fixed inputs (by name, for ``action_for``).
+        foot_kwargs: the foot-space CPG's keywords that differ from its defaults on this robot
+            (body height, step length, ...); a user's keywords override them.
         gaits, coupling: the joint-space CPG's gait presets (channel phases by name) and the
             coupling they are on; ``gait_phase_shifts(name)`` gives a preset's phase shifts.
     """
@@ -134,6 +136,10 @@ class Robot:
         return _load(self.parts).foot_open_loop
 
     @property
+    def foot_kwargs(self) -> dict[str, Any]:
+        return dict(_load(self.parts).foot_kwargs)
+
+    @property
     def gaits(self) -> tuple[str, ...]:
         """The joint-space CPG's gait presets, by name (none for robots without)."""
         return tuple(_load(self.parts).gaits or ())
@@ -179,6 +185,7 @@ ROBOTS: dict[str, Robot] = {
         Robot("Hopper", "hopper", "cpg_env.robots.hopper:HOPPER"),
         Robot("Walker2d", "walker2d", "cpg_env.robots.walker2d:WALKER2D"),
         Robot("Humanoid", "humanoid", "cpg_env.robots.humanoid:HUMANOID"),
+        Robot("Spot", "spot", "cpg_env.robots.spot:SPOT", foot_space=True),
     )
 }
 
@@ -253,6 +260,6 @@ def make_foot(robot: str, **kwargs: Any) -> FootSpaceCPG:
         with_foot = [r.name for r in ROBOTS.values() if r.foot_space]
         raise ValueError(f"robot must be one with a foot-space CPG, {with_foot}, got {robot!r}")
     _check_keywords(spec.foot_env_id, spec, kwargs, FOOT_SPACE_KWARGS)
-    layer = {k: v for k, v in kwargs.items() if k in FOOT_SPACE_KWARGS}
+    layer = {**spec.foot_kwargs, **{k: v for k, v in kwargs.items() if k in FOOT_SPACE_KWARGS}}
     env = {k: v for k, v in kwargs.items() if k not in FOOT_SPACE_KWARGS}
     return FootSpaceCPG(spec.env_class(**{**spec.robot_kwargs, **env}), **layer)

@@ -2,7 +2,7 @@
 joint-target twin and the robot under CPG control, its constants and its gait presets.
 
 The task's formulas are written once, for a batch of envs (:class:`Go1Task`, in
-:mod:`cpg_env.robots.go1_task` and re-exported here); the single env is a batch of one and the
+:mod:`cpg_env.robots.quadruped_task` and re-exported here); the single env is a batch of one and the
 native vector env (:mod:`cpg_env.vector`) calls the same methods.
 The reward terms follow MuJoCo Playground's Go1 joystick task; docs/go1.md lists where they
 differ. The model comes from the installed ``envpool-assets-mujoco-large`` package (the extra
@@ -19,20 +19,27 @@ from __future__ import annotations
 
 import copy
 import functools
-import importlib.util
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
-from gymnasium import spaces, utils
-from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium import utils
 from numpy.typing import NDArray
 
 from cpg_env.robots._mujoco import ServoForceInfoMixin
-from cpg_env.robots.go1_task import (  # the task, re-exported here
-    _N_OBS,
+from cpg_env.robots.quadruped import (
+    QuadrupedBody,
+    QuadrupedEnv,
+    add_contact_sensors,
+    add_track_camera,
+    asset_file,
+    joint_space_cpg,
+    joint_space_gaits,
+    thigh_ring,
+)
+from cpg_env.robots.quadruped_task import (  # the task, re-exported here
     COMMAND_RANGE,
     COMMAND_ZERO,
     HOLD,
@@ -43,13 +50,11 @@ from cpg_env.robots.go1_task import (  # the task, re-exported here
     Go1Settings,
     Go1Task,
     Go1VectorTask,
-    _finite,
     gravity_in_trunk,
     to_trunk,
     to_world,
 )
 from cpg_env.robots.task import RobotParts, with_gaits
-from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
     "GO1",
@@ -86,8 +91,6 @@ BoolArray = NDArray[np.bool_]
 
 # The model's source, pinned by the extra ``.[go1]`` of pyproject.toml.
 ASSETS_PACKAGE = "envpool_assets_mujoco_large"
-ASSETS_DISTRIBUTION = "envpool-assets-mujoco-large"
-ASSETS_VERSION = "0.4.0"
 SCENE = "mujoco/playground/assets/mujoco_menagerie/unitree_go1/scene.xml"
 # Playground's Go1 rough terrain (scene_mjx_feetonly_rough_terrain.xml): its height map and the
 # hfield size (x and y half-extents, top elevation, base depth; m) that scene gives it. That
@@ -116,10 +119,15 @@ FEET = LEGS  # the foot geoms (spheres at the calves' tips) carry the legs' name
 TRUNK = "trunk"
 FRAME_SKIP = 10  # 2 ms physics steps, 50 Hz control (Menagerie's physics; Playground's: 5)
 ACTION_SCALE = 0.5  # rad per unit action, Playground's default
-# ---------------------------------------------------------------------------- model
-# Sensors added to Menagerie's model, in sensordata order: one contact flag per foot, then one
-# for the trunk (any geom of the trunk body) touching the floor.
-_CONTACT_SENSORS = (*(("geom", foot) for foot in FEET), ("body", TRUNK))
+GO1_BODY = QuadrupedBody(
+    name="Go1",
+    actuators=ACTUATORS,
+    channels=CHANNELS,
+    feet=FEET,
+    trunk=TRUNK,
+    leg_names=LEGS,
+    leg_layout={},  # Legs.from_model's defaults: {leg}_hip, {leg}_thigh, {leg}_calf, foot {leg}
+)
 
 
 def scene_path(physics: str = "menagerie") -> Path:
@@ -129,20 +137,8 @@ def scene_path(physics: str = "menagerie") -> Path:
     Raises:
         ImportError: one line naming the pip command, if the package or the file is missing.
     """
-    found = importlib.util.find_spec(ASSETS_PACKAGE)
-    if found is None or not found.submodule_search_locations:
-        raise ImportError(
-            f"the Go1 needs {ASSETS_DISTRIBUTION}=={ASSETS_VERSION} (MuJoCo "
-            f"Menagerie's unitree_go1), which is not installed: {INSTALL}"
-        )
     scene = PLAYGROUND_SCENE if physics == "playground" else SCENE
-    path = Path(next(iter(found.submodule_search_locations))) / scene
-    if not path.is_file():
-        raise ImportError(
-            f"the Go1 model {path} is missing from {ASSETS_PACKAGE}; expected version "
-            f"{ASSETS_VERSION}: {INSTALL}"
-        )
-    return path
+    return asset_file(scene, "Go1", "unitree_go1", INSTALL, ASSETS_PACKAGE)
 
 
 @functools.cache
@@ -161,26 +157,10 @@ def _compiled_go1(scene: str = "flat", physics: str = "menagerie") -> mujoco.MjM
         floor = spec.geom("floor")
         floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
         floor.hfieldname = "rough_terrain"
-    found = int(mujoco.mjtConDataField.mjCONDATA_FOUND)
-    for kind, name in _CONTACT_SENSORS:
-        spec.add_sensor(
-            name=f"{name}_floor_contact",
-            type=mujoco.mjtSensor.mjSENS_CONTACT,
-            objtype=mujoco.mjtObj.mjOBJ_GEOM if kind == "geom" else mujoco.mjtObj.mjOBJ_BODY,
-            objname=name,
-            reftype=mujoco.mjtObj.mjOBJ_GEOM,
-            refname="floor",
-            intprm=[1 << found, 0, 1],  # data "found", no reduction, one contact
-        )
+    add_contact_sensors(spec, FEET, TRUNK)
     if physics == "playground":  # it has a tracking camera of its own, "track"
         return spec.compile()
-    # The tracking camera that agents/evaluate.py renders videos from.
-    spec.body(TRUNK).add_camera(
-        name="track",
-        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
-        pos=[0.0, -1.6, 0.7],
-        xyaxes=[1.0, 0.0, 0.0, 0.0, 0.4, 1.0],
-    )
+    add_track_camera(spec, TRUNK)
     return spec.compile()
 
 
@@ -199,7 +179,7 @@ def go1_model(scene: str = "flat", physics: str = "menagerie") -> mujoco.MjModel
 
 
 # ---------------------------------------------------------------------------- envs
-class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
+class Go1Env(QuadrupedEnv):
     """Menagerie's Go1 following a velocity command, actions the servo targets around home.
 
     Action ``Box(-1, 1, (12,), float32)``, clipped: targets ``HOME + action_scale * action``
@@ -242,12 +222,7 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         ((52,), array([0.5, 0. , 0. ]))
     """
 
-    metadata = {
-        "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
-        "render_fps": 50,
-    }
-    #: the feet's geoms in leg order (agents.gait reads their floor contacts)
-    foot_geoms = FEET
+    body = GO1_BODY
 
     def __init__(
         self,
@@ -277,105 +252,15 @@ class Go1Env(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         )
         go1_model(scene, physics)  # the scene and physics checked, one line each
         self.scene, self.physics = scene, physics
-        kwargs.setdefault("default_camera_config", {"trackbodyid": 1, "distance": 2.0})
-        frame_skip = round(CONTROL_DT / TIMESTEP[physics])
-        path = str(scene_path(physics))
-        MujocoEnv.__init__(self, path, frame_skip, observation_space=None, **kwargs)
-        self._check_model()
-        self.init_qpos = self.model.keyframe("home").qpos.copy()
-        self.task_settings = Go1Settings.create(
-            command,
-            command_range,
-            reward_weights,
-            tracking_sigma,
-            action_scale,
-            reset_noise_scale,
-            dt=frame_skip * TIMESTEP[physics],
-            command_schedule=command_schedule,
-            home=HOME if physics == "menagerie" else self.init_qpos[7:].copy(),
-        )
+        task = (command, command_range, reward_weights, tracking_sigma, action_scale,
+                reset_noise_scale, command_schedule)  # fmt: skip
+        # centred on Menagerie's "home" keyframe (HOME), or on Playground's
+        self._setup(str(scene_path(physics)), TIMESTEP[physics], task, **kwargs)
         if scene == "rough":
             self.init_qpos[2] += ROUGH_TERRAIN_SIZE[2]  # above the highest bump
-        self.task = Go1Task(self.task_settings)
-        self._reset_command: FloatArray | None = None
-        self.observation_structure = dict(OBSERVATION_STRUCTURE)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (_N_OBS,), np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, (12,), np.float32)
 
-    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = go1_model(self.scene, self.physics)
-        # As MujocoEnv does: grow, never shrink, the offscreen framebuffer to the render size.
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
-        return model, mujoco.MjData(model)
-
-    def _check_model(self) -> None:
-        model = self.model
-        actuators = tuple(model.actuator(i).name for i in range(model.nu))
-        joints = tuple(model.joint(int(j)).name for j in model.actuator_trnid[:, 0])
-        step = TIMESTEP[self.physics]
-        if actuators != ACTUATORS or joints != CHANNELS or model.opt.timestep != step:
-            raise ValueError(
-                f"the Go1 model must have actuators {ACTUATORS} on joints {CHANNELS} at "
-                f"{step * 1000:g} ms steps, got {actuators} on {joints} at {model.opt.timestep} s"
-            )
-
-    # MujocoEnv annotates the reward as np.float64; SB3's checker wants a Python float.
-    def step(  # type: ignore[override]
-        self, action: Any
-    ) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
-        ctrl = self.task.ctrl_of_action(np.asarray(action)[None])[0]
-        self.do_simulation(ctrl, self.frame_skip)
-        data = self.data
-        self.task.rngs[0] = self.np_random  # the generator a restored state brought back
-        reward, terminated, info = self.task.step(
-            data.qpos[None], data.qvel[None], data.sensordata[None], data.ctrl[None],
-            data.actuator_force[None],
-        )  # fmt: skip
-        obs = self._get_obs()
-        if self.render_mode == "human":
-            self.render()
-        return obs, float(reward[0]), bool(terminated[0]), False, {k: v[0] for k, v in info.items()}
-
-    def _get_obs(self) -> FloatArray:
-        data = self.data
-        return self.task.observe(data.qpos[None], data.qvel[None], data.sensordata[None])[0]
-
-    def reset(  # type: ignore[override]
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """Gymnasium's reset; ``options={"command": (vx, vy, wz)}`` holds that command for the
-        episode (m/s, m/s, rad/s)."""
-        self._reset_command = None
-        if options is not None and "command" in options:
-            self._reset_command = _finite("options['command']", options["command"], (3,))
-        return super().reset(seed=seed, options=options)
-
-    def hold_command(self, command: Any) -> None:
-        """Make ``command`` (3 finite numbers) the live command now and hold it (no redraws
-        for the rest of the episode); the next step is scored on it. For command sequences
-        played by hand (``agents.evaluate --commands``)."""
-        self.task.command[0] = _finite("command", command, (3,))
-        self.task.next_command[0] = HOLD
-
-    def reset_model(self) -> FloatArray:
-        rng = self.np_random
-        qpos, qvel, command, interval = self.task.draw_reset(rng, self.init_qpos, self.model.nv)
-        if self._reset_command is not None:  # drawn all the same: the streams stay aligned
-            command, interval = self._reset_command, HOLD
-        self.set_state(qpos, qvel)
-        self.task.reset(0, command, interval)
-        return self._get_obs()
-
-    def _get_reset_info(self) -> dict[str, Any]:
-        return {"command": self.task.command[0].copy()}
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        """The task's state: command, last action, air times (cpg_env.state)."""
-        return self.task.state_arrays()
-
-    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
-        self.task.load_state_arrays(arrays)
+    def _compiled(self) -> mujoco.MjModel:
+        return go1_model(self.scene, self.physics)
 
 
 class Go1RawEnv(ServoForceInfoMixin, Go1Env):
@@ -386,40 +271,14 @@ class Go1RawEnv(ServoForceInfoMixin, Go1Env):
 # ---------------------------------------------------------------------------- CPG presets
 # Thighs coupled in a ring around the body (FR -> FL -> RL -> RR -> FR), each leg's hip and
 # calf to its thigh. Channel index of leg l's hip, thigh, calf: 3l, 3l + 1, 3l + 2.
-_THIGHS = (1, 4, 7, 10)
-COUPLING = [(1, 4), (4, 10), (10, 7), (7, 1)] + [(t, t + k) for t in _THIGHS for k in (-1, 1)]
-# Leg phases (rad) of FR, FL, RR, RL.
-_LEG_PHASES = {
-    "trot": (0.0, np.pi, np.pi, 0.0),  # diagonal pairs together
-    "pace": (0.0, np.pi, 0.0, np.pi),  # same-side pairs together
-    "bound": (0.0, 0.0, np.pi, np.pi),  # front pair, then rear pair
-    "walk": (np.pi, 0.0, 0.5 * np.pi, 1.5 * np.pi),  # one foot at a time: FL, RR, FR, RL
-    "pronk": (0.0, 0.0, 0.0, 0.0),  # all four together
-}
-# Each calf a quarter cycle ahead of its thigh (its phase minus the lag), so that the foot lifts
-# while the thigh swings forward (an open-loop search walked 3.1 m in 5 s with this sign, 0.5 m
-# with the opposite); the hip with the thigh.
-CALF_LAG = -np.pi / 2
+COUPLING = thigh_ring(LEGS)
+# Leg phases of cpg_env.foot_trajectory.GAITS (trot, pace, bound, walk, pronk), calves a quarter
+# cycle ahead of their thighs (CALF_LAG).
+GAITS = joint_space_gaits(LEGS)
 
-
-def _gait_phases(legs: tuple[float, ...]) -> FloatArray:
-    phases = np.repeat(np.asarray(legs, dtype=float), 3)
-    phases[2::3] -= CALF_LAG
-    return phases
-
-
-GAITS = {name: _gait_phases(legs) for name, legs in _LEG_PHASES.items()}
-
-_OFFSET_SPAN = np.tile([0.3, 0.5, 0.5], 4)  # rad either side of home
-GO1_CPG: dict[str, Any] = {
-    "mode": "position",  # the CPG output is each servo's target, the robot's own gains
-    "channels": CHANNELS,
-    "coupling": COUPLING,
-    "amplitude": {"low": 0.0, "high": np.tile([0.2, 0.5, 0.6], 4)},  # rad
-    "frequency": {"low": 0.5, "high": 3.0},  # Hz
-    "offset": {"low": HOME - _OFFSET_SPAN, "high": HOME + _OFFSET_SPAN},  # rad
-    "ctrl_cost_weight": 0.0,  # the task charges torques and energy itself
-}
+# On the robot's servos: amplitudes up to 0.2, 0.5, 0.6 rad (hip, thigh, calf), 0.5 to 3 Hz,
+# offsets 0.3, 0.5, 0.5 rad either side of home, starting at 0 at reset.
+GO1_CPG: dict[str, Any] = joint_space_cpg(CHANNELS, LEGS, HOME)
 
 
 # CPGAction kwargs for the Go1: phase shifts fixed to a gait preset, or learned with gait=None.

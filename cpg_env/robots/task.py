@@ -12,7 +12,7 @@ env ``i`` of the vector env equals the single env (``tests/cpg_env/test_vector.p
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -184,6 +184,9 @@ class RobotParts:
     open_loop: dict[str, Any]
     preset_keys: tuple[str, ...] = ()
     foot_open_loop: dict[str, Any] | None = None
+    # the foot-space CPG's keywords that differ from FootSpaceCPG's defaults on this robot
+    # (a larger robot's body height and step length); a user's keywords override them
+    foot_kwargs: Mapping[str, Any] = field(default_factory=dict)
     # the joint-space CPG's gait presets: channel phases by name, on this coupling's pairs
     gaits: Mapping[str, Any] | None = None
     coupling: Sequence[Sequence[int]] = ()

@@ -268,7 +268,7 @@ def test_vector_env_draws_no_command_for_an_env_that_resets(monkeypatch):
     """In the vector env's autoreset step an ended env resets instead of stepping; a redraw
     due there must not draw from its generator (its single env takes no step). Redraws every
     step or two make such a step certain."""
-    import cpg_env.robots.go1_task as go1_task
+    import cpg_env.robots.quadruped_task as go1_task
 
     monkeypatch.setattr(go1_task, "COMMAND_INTERVAL", 0.03)
     kwargs = {"command_schedule": "playground", "max_episode_steps": 30}

@@ -30,6 +30,8 @@ CASES = {
     ),
     "joint CPG, Ant": ("cpg_env/Ant-v0", {}),
     "joint CPG, Go1 servos": ("cpg_env/Go1-v0", {}),
+    "joint CPG, Spot, offsets starting at home": ("cpg_env/Spot-v0", {}),
+    "foot-space CPG, Spot's legs": ("cpg_env/SpotFoot-v0", {}),
     "foot-space CPG, steering": (
         "cpg_env/Go1Foot-v0",
         {"step_direction": {"low": -np.pi, "high": np.pi}},

@@ -251,7 +251,12 @@ def test_cpg_writes_each_target_to_the_servos(monkeypatch):
 
 
 def test_gait_presets_and_learned_phases():
-    for gait, legs in go1._LEG_PHASES.items():
+    from cpg_env.foot_trajectory import GAITS as LEG_PATTERNS  # FR, FL, RR, RL
+
+    # the thighs' ring FR -> FL -> RL -> RR, each hip and calf to its thigh
+    ring = [(1, 4), (4, 10), (10, 7), (7, 1)]
+    assert go1.COUPLING == ring + [(t, t + k) for t in (1, 4, 7, 10) for k in (-1, 1)]
+    for gait, legs in LEG_PATTERNS.items():
         env = gym.make("cpg_env/Go1-v0", gait=gait)
         layer = env.get_wrapper_attr("action_layout")
         assert [b.name for b in layer] == ["amplitude", "frequency", "offset"]

@@ -265,11 +265,15 @@ def test_sb3_adapter_equals_dummy_vec_env_with_monitor():
 
 def test_each_robots_task_lives_beside_its_env():
     """One robot, one module: its vector task is defined in the module of its single env, or
-    in that module's ``_task`` companion (the Go1's, whose task is as long as its envs)."""
+    in that module's ``_task`` companion, or beside the shared env its env derives from (the
+    quadrupeds' task, in quadruped_task.py beside quadruped.py, serves the Go1 and Spot)."""
     for robot in cpg_env.ROBOTS.values():
         env_module = robot.env_class.__module__
         assert env_module == robot.raw_class.__module__
-        assert robot.task.__module__ in (env_module, f"{env_module}_task")
+        homes = {
+            c.__module__ for c in robot.env_class.__mro__ if c.__module__.startswith("cpg_env.")
+        }
+        assert robot.task.__module__ in {m for h in homes for m in (h, f"{h}_task")}
         assert env_module.startswith("cpg_env.robots.")
 
 

@@ -1,8 +1,10 @@
-"""The Go1's velocity-command task, written once for a batch of envs: its settings, its
+"""The quadrupeds' velocity-command task, written once for a batch of envs: its settings, its
 constants (MuJoCo Playground's Go1 joystick terms, weights and command schedule), the formulas
-(:class:`Go1Task`; the single env is a batch of one) and their wrapper for the native vector env
-(:class:`Go1VectorTask`). No model here: :mod:`cpg_env.robots.go1` has the robot, its envs and
-its CPG presets, and re-exports all of this.
+(:class:`Go1Task`, named for the robot it was written for; the single env is a batch of one)
+and their wrapper for the native vector env (:class:`Go1VectorTask`). No model here: the
+shared env is :mod:`cpg_env.robots.quadruped`; :mod:`cpg_env.robots.go1` (which re-exports all
+of this) and :mod:`cpg_env.robots.spot` have the robots, their envs and their CPG presets. A
+robot changes the task's settings (home, command ranges, action scale), not its formulas.
 """
 
 from __future__ import annotations
