@@ -244,3 +244,10 @@ spot:
   # (configs/spotfoot_cpg.yaml) and the joint-target twin around home (configs/spot_raw.yaml).
   cmd_steer: {arm: cpg, config: spotfoot_cpg, suite: true}
   cmd_raw: {arm: raw, suite: true}
+
+barkour:
+  # As Spot's: the foot-space CPG with learned step directions (configs/barkourfoot_cpg.yaml)
+  # and the joint-target twin around home (configs/barkour_raw.yaml), on Playground's command
+  # schedule, evaluated on the command suite.
+  cmd_steer: {arm: cpg, config: barkourfoot_cpg, suite: true}
+  cmd_raw: {arm: raw, suite: true}

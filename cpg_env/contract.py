@@ -271,6 +271,7 @@ def _foot_layer(layer: FootSpaceCPG) -> dict[str, Any]:
             "joints": list(g.joints),
             "thigh_angle": g.thigh_angle,
             "calf_angle": g.calf_angle,
+            "signs": list(g.signs),
         }  # fmt: skip
         for g in layer.legs.geometries
     ]

@@ -173,7 +173,7 @@ class _FootCPG:
             LegGeometry(leg["name"], _array(leg["hip"]), leg["hip_offset"], leg["side"],
                         leg["thigh"], leg["calf"], leg["foot_radius"], _array(leg["ranges"]),
                         tuple(leg["joints"]), leg.get("thigh_angle", 0.0),
-                        leg.get("calf_angle", 0.0))
+                        leg.get("calf_angle", 0.0), tuple(leg.get("signs", (1.0, 1.0, 1.0))))
             for leg in spec["legs"]
         ])  # fmt: skip
         t = spec["trajectory"]

@@ -55,6 +55,9 @@ class LegGeometry:
             lie straight below the joint before them; Spot's knee sits 2.5 cm ahead of its
             hip-pitch joint: -0.078). A link at angle ``a`` points along ``(-sin a, -cos a)``
             in the leg's plane ``(x, z)``.
+        signs: per joint, +1 where the model's joint turns about the trunk's +x (abduction)
+            or +y (hip pitch, knee) and -1 where about -x or -y (Barkour's left abductions and
+            its hip pitches): the model's angle is ``signs * `` the angle the formulas use.
     """
 
     name: str
@@ -68,6 +71,7 @@ class LegGeometry:
     joints: tuple[str, ...] = ()
     thigh_angle: float = 0.0
     calf_angle: float = 0.0
+    signs: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     @classmethod
     def from_model(
@@ -114,6 +118,82 @@ class LegGeometry:
             joints=tuple(model.joint(j).name for j in joints),
             thigh_angle=float(np.arctan2(-knee_x, -knee_z)),
             calf_angle=float(np.arctan2(-foot_x, -foot_z)),
+        )
+
+    @classmethod
+    def from_kinematics(
+        cls,
+        model: Any,
+        leg: str,
+        *,
+        joints: tuple[str, str, str],
+        foot: str,
+        foot_radius: float = 0.0,
+    ) -> LegGeometry:
+        """Read a leg from MuJoCo's kinematics at zero joint angles, for models whose leg bodies
+        are rotated (Google's Barkour vb): the joints' anchors and axes and the foot site's
+        position in the frame of the abduction joint's parent body (the trunk).
+
+        The abduction axis must be the trunk's +-x, the hip pitch's and the knee's +-y (a
+        joint about -x or -y gets sign -1), and the hip-pitch joint must lie level with the
+        abduction axis (its offset along x and y is allowed: along x it moves the hip, along y
+        it is part of ``hip_offset``, as are the knee's and foot's offsets along y).
+
+        Args:
+            model: the model.
+            leg: the leg's name.
+            joints: names of the abduction, hip-pitch and knee joints.
+            foot: name of the site at the foot's centre (or sole, with ``foot_radius`` 0).
+            foot_radius: the foot's radius, m.
+        """
+        import mujoco  # only here: the rest of the module is NumPy
+
+        ids = [model.joint(name).id for name in joints]
+        data = mujoco.MjData(model)
+        for j in ids:
+            if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ValueError(f"leg {leg!r}: joint {model.joint(j).name!r} must be a hinge")
+            data.qpos[model.jnt_qposadr[j]] = 0.0
+        mujoco.mj_kinematics(model, data)
+        trunk = int(model.body_parentid[model.jnt_bodyid[ids[0]]])
+        rot, origin = data.xmat[trunk].reshape(3, 3), data.xpos[trunk]
+        anchors = [rot.T @ (data.xanchor[j] - origin) for j in ids]
+        axes = [rot.T @ data.xaxis[j] for j in ids]
+        tip = rot.T @ (data.site_xpos[model.site(foot).id] - origin)
+        signs = []
+        for j, axis, k in zip(ids, axes, (0, 1, 1), strict=True):
+            if abs(abs(axis[k]) - 1.0) > _ZERO:
+                raise ValueError(
+                    f"leg {leg!r}: joint {model.joint(j).name!r} must turn about the trunk's "
+                    f"+-{'xy'[k]} axis, got {np.round(axis, 6).tolist()}"
+                )
+            signs.append(float(np.sign(axis[k])))
+        hip_pitch, knee, tip_rel = (
+            anchors[1] - anchors[0],
+            anchors[2] - anchors[1],
+            tip - anchors[2],
+        )
+        if abs(hip_pitch[2]) > _ZERO:
+            raise ValueError(
+                f"leg {leg!r}: the hip-pitch joint must lie level with the abduction axis, got "
+                f"{hip_pitch[2]:.6g} m above it"
+            )
+        y = float(hip_pitch[1] + knee[1] + tip_rel[1])
+        ranges = np.array(model.jnt_range[ids], dtype=float)
+        ranges[~model.jnt_limited[ids].astype(bool)] = (-np.pi, np.pi)
+        return cls(
+            name=leg,
+            hip=anchors[0] + np.array([hip_pitch[0], 0.0, 0.0]),
+            hip_offset=abs(y),
+            side=float(np.sign(y)),
+            thigh=float(np.hypot(knee[0], knee[2])),
+            calf=float(np.hypot(tip_rel[0], tip_rel[2])),
+            foot_radius=float(foot_radius),
+            ranges=ranges,
+            joints=tuple(joints),
+            thigh_angle=float(np.arctan2(-knee[0], -knee[2])),
+            calf_angle=float(np.arctan2(-tip_rel[0], -tip_rel[2])),
+            signs=(signs[0], signs[1], signs[2]),
         )
 
     @staticmethod
@@ -182,6 +262,8 @@ class Legs:
         self.calf = l3 = np.array([leg.calf for leg in legs])
         self.foot_radius = np.array([leg.foot_radius for leg in legs])
         self.ranges = np.array([leg.ranges for leg in legs], dtype=float)  # (legs, 3, 2)
+        self.signs = np.array([leg.signs for leg in legs], dtype=float)  # (legs, 3)
+        self._signed = bool(np.any(self.signs != 1.0))
         # The formulas below are the Go1's, on "effective" angles that measure each link from
         # straight down: e2 = q2 + thigh_angle, e3 = q3 + calf_angle - thigh_angle (all zero
         # shifts for the Go1, so its angles are exactly the joints').
@@ -190,7 +272,7 @@ class Legs:
         self._shift = np.stack(
             [np.zeros(len(legs)), self.thigh_angle, self.calf_angle - self.thigh_angle], axis=1
         )  # (legs, 3): effective = joint + shift
-        self._shifted = bool(np.any(self._shift))
+        self._shifted = bool(np.any(self._shift)) or self._signed
         self._check()
         knee = self._eff_ranges[:, 2]
         self.knee_sign = np.where(knee[:, 1] <= 0.0, -1.0, 1.0)
@@ -207,11 +289,16 @@ class Legs:
         lengths = np.concatenate([self.hip_offset, self.thigh, self.calf])
         if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
             raise ValueError(f"hip_offset, thigh and calf must be > 0, got {lengths.tolist()}")
+        if not np.all(np.abs(self.signs) == 1.0):
+            raise ValueError(f"signs must be +1 or -1, got {self.signs.tolist()}")
         if not np.all(np.abs(self.side) == 1.0):
             raise ValueError(f"side must be +1 (left) or -1 (right), got {self.side.tolist()}")
         if self.ranges.shape[1:] != (3, 2) or np.any(self.ranges[..., 1] < self.ranges[..., 0]):
             raise ValueError(f"ranges must be (3, 2) with low <= high, got {self.ranges.tolist()}")
-        self._eff_ranges = self.ranges + self._shift[..., None]
+        signed = self.ranges
+        if self._signed:  # a joint about -x or -y: its range turned over
+            signed = np.sort(self.ranges * self.signs[..., None], axis=-1)
+        self._eff_ranges = signed + self._shift[..., None]
         knee = self._eff_ranges[:, 2]  # the knee's angle between the two links
         if np.any((knee[:, 0] < 0) & (knee[:, 1] > 0)) or np.any(np.abs(knee) > np.pi):
             raise ValueError(
@@ -223,12 +310,25 @@ class Legs:
 
     @classmethod
     def from_model(cls, model: Any, names: Sequence[str], **kwargs: Any) -> Legs:
-        """The legs ``names`` of a MuJoCo model, as :meth:`LegGeometry.from_model` reads them."""
-        return cls([LegGeometry.from_model(model, name, **kwargs) for name in names])
+        """The legs ``names`` of a MuJoCo model, as :meth:`LegGeometry.from_model` reads them;
+        with ``joints`` (the formats of the three joint names, ``{leg}`` the leg's name) and
+        ``foot`` (a site's name format), as :meth:`LegGeometry.from_kinematics` reads them."""
+        if "joints" not in kwargs:
+            return cls([LegGeometry.from_model(model, name, **kwargs) for name in names])
+        joints, foot = kwargs.pop("joints"), kwargs.pop("foot")
+        return cls([
+            LegGeometry.from_kinematics(
+                model, name, joints=tuple(j.format(leg=name) for j in joints),
+                foot=foot.format(leg=name), **kwargs,
+            )
+            for name in names
+        ])  # fmt: skip
 
     def fk(self, q: ArrayLike) -> FloatArray:
         """Foot centres ``(..., legs, 3)`` in the trunk frame of joint angles ``(..., legs, 3)``."""
         q = np.asarray(q, dtype=float)
+        if self._signed:
+            q = q * self.signs
         q1, q2, q3 = q[..., 0], q[..., 1] + self._shift[:, 1], q[..., 2] + self._shift[:, 2]
         x = -self.thigh * np.sin(q2) - self.calf * np.sin(q2 + q3)
         z = -self.thigh * np.cos(q2) - self.calf * np.cos(q2 + q3)
@@ -287,11 +387,14 @@ class Legs:
         q[..., 0], q[..., 1], q[..., 2] = q1, q2, q3
         if self._shifted:  # back to joint angles, within the ranges despite the rounding
             q -= self._shift
+            if self._signed:
+                q *= self.signs
             q = np.minimum(np.maximum(q, self.ranges[..., 0]), self.ranges[..., 1])
         return IKResult(q, projected)
 
     def plane_height(self, q: ArrayLike) -> FloatArray:
         """The foot's height below the abduction axis in the leg's plane, ``(..., legs)``, m:
         negative on the branch :meth:`ik` solves for (tests sample targets with it)."""
-        q = np.asarray(q, dtype=float) + self._shift
+        q = np.asarray(q, dtype=float)
+        q = (q * self.signs if self._signed else q) + self._shift
         return -self.thigh * np.cos(q[..., 1]) - self.calf * np.cos(q[..., 1] + q[..., 2])

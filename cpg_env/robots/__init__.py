@@ -186,6 +186,7 @@ ROBOTS: dict[str, Robot] = {
         Robot("Walker2d", "walker2d", "cpg_env.robots.walker2d:WALKER2D"),
         Robot("Humanoid", "humanoid", "cpg_env.robots.humanoid:HUMANOID"),
         Robot("Spot", "spot", "cpg_env.robots.spot:SPOT", foot_space=True),
+        Robot("Barkour", "barkour", "cpg_env.robots.barkour:BARKOUR", foot_space=True),
     )
 }
 

@@ -37,6 +37,7 @@ from cpg_env.robots.quadruped import (
     asset_file,
     joint_space_cpg,
     joint_space_gaits,
+    quadruped_parts,
     thigh_ring,
 )
 from cpg_env.robots.quadruped_task import (  # the task, re-exported here
@@ -54,7 +55,6 @@ from cpg_env.robots.quadruped_task import (  # the task, re-exported here
     to_trunk,
     to_world,
 )
-from cpg_env.robots.task import RobotParts, with_gaits
 
 __all__ = [
     "GO1",
@@ -280,11 +280,6 @@ GAITS = joint_space_gaits(LEGS)
 # offsets 0.3, 0.5, 0.5 rad either side of home, starting at 0 at reset.
 GO1_CPG: dict[str, Any] = joint_space_cpg(CHANNELS, LEGS, HOME)
 
-
-# CPGAction kwargs for the Go1: phase shifts fixed to a gait preset, or learned with gait=None.
-go1_cpg = with_gaits(GO1_CPG, GAITS, COUPLING)
-
-
 # A trot that walks forward at about 0.8 m/s, the best of 60 random fixed settings (5 s each,
 # seed 0, thigh and calf amplitudes, frequency, front and rear offsets drawn around home) and
 # of 12 perturbations of it (full episodes, seeds 0-2): 15.2 to 16.7 m in 1000 steps, no fall.
@@ -303,14 +298,9 @@ GO1_OPEN_LOOP: dict[str, Any] = {
 # projected target (docs/foot_space.md).
 GO1_FOOT_OPEN_LOOP: dict[str, Any] = {"amplitude": 1.6, "frequency": 3.0}
 
-GO1 = RobotParts(
-    Go1Env,
-    Go1RawEnv,
-    Go1VectorTask,
-    go1_cpg,
-    GO1_OPEN_LOOP,
-    preset_keys=("gait", "gaits", "gait_interval"),
-    foot_open_loop=GO1_FOOT_OPEN_LOOP,
-    gaits=GAITS,
-    coupling=COUPLING,
+GO1 = quadruped_parts(
+    Go1Env, Go1RawEnv, GO1_CPG, GAITS, COUPLING, GO1_OPEN_LOOP, GO1_FOOT_OPEN_LOOP
 )
+
+# CPGAction kwargs for the Go1: phase shifts fixed to a gait preset, or learned with gait=None.
+go1_cpg = GO1.cpg_settings

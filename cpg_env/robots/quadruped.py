@@ -33,8 +33,10 @@ from cpg_env.robots.quadruped_task import (
     TRACKING_SIGMA,
     Go1Settings,
     Go1Task,
+    Go1VectorTask,
     _finite,
 )
+from cpg_env.robots.task import RobotParts, with_gaits
 from cpg_env.stepping import PerStepCommandsMixin
 
 __all__ = [
@@ -46,6 +48,7 @@ __all__ = [
     "add_track_camera",
     "joint_space_cpg",
     "joint_space_gaits",
+    "quadruped_parts",
     "thigh_ring",
 ]
 
@@ -134,7 +137,10 @@ def add_contact_sensors(spec: mujoco.MjSpec, feet: Sequence[str], trunk: str) ->
 
 def add_track_camera(spec: mujoco.MjSpec, trunk: str, scale: float = 1.0) -> None:
     """The ``track`` camera that agents.evaluate renders videos from: behind the robot's left
-    side, following its centre of mass; ``scale`` its distance (1 for the Go1's size)."""
+    side, following its centre of mass; ``scale`` its distance (1 for the Go1's size). A model
+    with a ``track`` camera of its own (Barkour's) keeps it."""
+    if any(camera.name == "track" for camera in spec.cameras):
+        return
     spec.body(trunk).add_camera(
         name="track",
         mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
@@ -162,7 +168,7 @@ def joint_space_gaits(order: Sequence[str]) -> dict[str, FloatArray]:
     are hip, thigh, calf per leg, its legs in ``order`` (names of
     :data:`~cpg_env.foot_trajectory.QUADRUPED_LEGS`: ``("FL", "FR", "RL", "RR")`` for a model
     that lists front left first). The leg patterns are the foot-space layer's
-    (:data:`~cpg_env.foot_trajectory.GAITS`)."""
+    (:data:`~cpg_env.foot_trajectory.GAITS`), each calf a quarter cycle ahead of its thigh."""
     _leg_index(order)
     out = {}
     for name, pattern in LEG_GAITS.items():
@@ -205,6 +211,34 @@ def joint_space_cpg(
     if rest_at_home:
         out["rest_offset"] = home
     return out
+
+
+def quadruped_parts(
+    env_class: type[MujocoEnv],
+    raw_class: type[MujocoEnv],
+    cpg: Mapping[str, Any],
+    gaits: Mapping[str, Any],
+    coupling: Sequence[Sequence[int]],
+    open_loop: dict[str, Any],
+    foot_open_loop: dict[str, Any],
+    foot_kwargs: Mapping[str, Any] | None = None,
+) -> RobotParts:
+    """A quadruped's :class:`~cpg_env.robots.task.RobotParts`: the shared task, the joint-space
+    CPG's defaults ``cpg`` with its gait presets on ``coupling`` (``gait``, ``gaits`` and
+    ``gait_interval`` keywords), the open-loop presets of both layers and the foot-space CPG's
+    keywords that differ on this robot."""
+    return RobotParts(
+        env_class,
+        raw_class,
+        Go1VectorTask,
+        with_gaits(cpg, gaits, coupling),
+        open_loop,
+        preset_keys=("gait", "gaits", "gait_interval"),
+        foot_open_loop=foot_open_loop,
+        foot_kwargs=dict(foot_kwargs or {}),
+        gaits=gaits,
+        coupling=coupling,
+    )
 
 
 # ---------------------------------------------------------------------------- env

@@ -45,10 +45,9 @@ from cpg_env.robots.quadruped import (
     asset_file,
     joint_space_cpg,
     joint_space_gaits,
+    quadruped_parts,
     thigh_ring,
 )
-from cpg_env.robots.quadruped_task import Go1VectorTask
-from cpg_env.robots.task import RobotParts, with_gaits
 
 __all__ = [
     "ACTION_SCALE",
@@ -150,8 +149,6 @@ COUPLING = thigh_ring(_SEMANTIC)
 GAITS = joint_space_gaits(_SEMANTIC)
 SPOT_CPG: dict[str, Any] = joint_space_cpg(CHANNELS, _SEMANTIC, HOME, rest_at_home=True)
 
-spot_cpg = with_gaits(SPOT_CPG, GAITS, COUPLING)
-
 # A trot that walks forward at about 0.9 m/s: the best of 100 random fixed settings (5 s each,
 # seed 0; thigh and calf amplitudes, frequency, front and rear offsets drawn around home; 49
 # fell) whose full episodes (seeds 0-2) stayed up: 18.0 to 19.1 m in 1000 steps, up to 6.4 m
@@ -173,15 +170,6 @@ SPOT_OPEN_LOOP: dict[str, Any] = {
 SPOT_FOOT: dict[str, Any] = {"body_height": 0.468, "step_length": 0.287, "ground_clearance": 0.09}
 SPOT_FOOT_OPEN_LOOP: dict[str, Any] = {"amplitude": 1.955, "frequency": 2.25}
 
-SPOT = RobotParts(
-    SpotEnv,
-    SpotRawEnv,
-    Go1VectorTask,
-    spot_cpg,
-    SPOT_OPEN_LOOP,
-    preset_keys=("gait", "gaits", "gait_interval"),
-    foot_open_loop=SPOT_FOOT_OPEN_LOOP,
-    foot_kwargs=SPOT_FOOT,
-    gaits=GAITS,
-    coupling=COUPLING,
+SPOT = quadruped_parts(
+    SpotEnv, SpotRawEnv, SPOT_CPG, GAITS, COUPLING, SPOT_OPEN_LOOP, SPOT_FOOT_OPEN_LOOP, SPOT_FOOT
 )

@@ -32,6 +32,7 @@ CASES = {
     "joint CPG, Go1 servos": ("cpg_env/Go1-v0", {}),
     "joint CPG, Spot, offsets starting at home": ("cpg_env/Spot-v0", {}),
     "foot-space CPG, Spot's legs": ("cpg_env/SpotFoot-v0", {}),
+    "foot-space CPG, Barkour's signed joints": ("cpg_env/BarkourFoot-v0", {}),
     "foot-space CPG, steering": (
         "cpg_env/Go1Foot-v0",
         {"step_direction": {"low": -np.pi, "high": np.pi}},

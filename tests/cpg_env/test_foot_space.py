@@ -174,7 +174,7 @@ def test_bad_keywords_are_refused():
                        r"robot keywords: .*command.*; CPG keywords: .*body_height"):  # fmt: skip
         gym.make(ENV_ID, heigth=0.3)
     with pytest.raises(ValueError, match=r"robot must be one with a foot-space CPG, "
-                       r"\['Go1', 'Spot'\], got 'Ant'"):  # fmt: skip
+                       r"\['Go1', 'Spot', 'Barkour'\], got 'Ant'"):  # fmt: skip
         make_foot("Ant")
 
 
@@ -189,9 +189,9 @@ def test_the_foot_space_id_is_a_row_of_the_go1():
     robot = cpg_env.robots.robot_for(ENV_ID)
     assert (robot.name, robot.foot_env_id, robot.raw_env_id) == ("Go1", ENV_ID, "cpg_env/Go1Raw-v0")
     assert gym.spec(ENV_ID).max_episode_steps == robot.max_episode_steps
-    assert cpg_env.FOOT_SPACE_IDS == (ENV_ID, "cpg_env/SpotFoot-v0")
+    assert cpg_env.FOOT_SPACE_IDS == (ENV_ID, "cpg_env/SpotFoot-v0", "cpg_env/BarkourFoot-v0")
     assert robot.foot_open_loop == GO1_FOOT_OPEN_LOOP
-    assert {r.name for r in cpg_env.ROBOTS.values() if r.foot_env_id} == {"Go1", "Spot"}
+    assert {r.name for r in cpg_env.ROBOTS.values() if r.foot_env_id} == {"Go1", "Spot", "Barkour"}
 
 
 def test_open_loop_trot_walks_forward():

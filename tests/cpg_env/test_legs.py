@@ -223,3 +223,70 @@ def test_spot_targets_out_of_reach_stay_within_the_ranges(spot):
     q, projected = legs.ik(far)
     assert projected.all() and np.all(np.isfinite(q))
     assert np.all(q >= legs.ranges[..., 0]) and np.all(q <= legs.ranges[..., 1])
+
+
+# ---------------------------------------------------------------------------- Barkour
+BARKOUR_XML = "mujoco/playground/assets/mujoco_menagerie/google_barkour_vb/barkour_vb.xml"
+BARKOUR_LEGS = ("front_right", "front_left", "hind_right", "hind_left")
+BARKOUR = {"joints": ("abduction_{leg}", "hip_{leg}", "knee_{leg}"), "foot": "foot_{leg}"}
+
+
+@pytest.fixture(scope="module")
+def barkour():
+    model = mujoco.MjModel.from_xml_path(str(go1_xml(BARKOUR_XML)))
+    return model, Legs.from_model(model, BARKOUR_LEGS, **BARKOUR)
+
+
+def barkour_feet(model, q):
+    """MuJoCo's foot sites of Barkour in its trunk frame ("torso"), the trunk at the origin;
+    ``q`` in leg order, written into each leg's own joints (the model lists front left first)."""
+    data = mujoco.MjData(model)
+    sites = [model.site(f"foot_{leg}").id for leg in BARKOUR_LEGS]
+    adr = [[model.jnt_qposadr[model.joint(f"{p}_{leg}").id] for p in ("abduction", "hip", "knee")]
+           for leg in BARKOUR_LEGS]  # fmt: skip
+    out = np.empty_like(q)
+    for k, angles in enumerate(q):
+        data.qpos[:7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        data.qpos[np.array(adr)] = angles
+        mujoco.mj_kinematics(model, data)
+        out[k] = data.site_xpos[sites]
+    return out
+
+
+def test_barkour_joints_turning_about_minus_x_and_minus_y_get_sign_minus_one(barkour):
+    _, legs = barkour
+    # left abductions about -x, right ones about +x; every hip pitch about -y; knees about +y
+    np.testing.assert_array_equal(legs.signs[:, 0], [1, -1, 1, -1])
+    np.testing.assert_array_equal(legs.signs[:, 1:], [[-1, 1]] * 4)
+    np.testing.assert_allclose(legs.thigh_angle, np.pi / 2)  # the thigh level at zero angles
+    np.testing.assert_array_equal(legs.side, [-1, 1, -1, 1])
+
+
+def test_barkour_fk_and_ik_match_mujoco(barkour):
+    model, legs = barkour
+    rng = np.random.default_rng(9)
+    q = rng.uniform(legs.ranges[..., 0], legs.ranges[..., 1], (200, 4, 3))
+    np.testing.assert_allclose(legs.fk(q), barkour_feet(model, q), rtol=0, atol=1e-12)
+    q = q[(legs.plane_height(q) < -0.01).all(axis=1)]  # every leg on the IK's branch
+    assert len(q) >= 10
+    targets = barkour_feet(model, q)
+    solved, projected = legs.ik(targets)
+    assert not projected.any()
+    assert np.linalg.norm(barkour_feet(model, solved) - targets, axis=-1).max() < 1e-6
+    np.testing.assert_allclose(solved, q, rtol=0, atol=1e-9)
+    # negative control: the joints' signs ignored, the feet land elsewhere
+    unsigned = Legs([dataclasses.replace(g, signs=(1.0, 1.0, 1.0)) for g in legs.geometries])
+    wrong, _ = unsigned.ik(targets)
+    assert np.linalg.norm(barkour_feet(model, wrong) - targets, axis=-1).max() > 0.05
+
+
+def test_a_leg_joint_about_another_axis_is_refused_by_name():
+    xml = """
+    <mujoco><worldbody><body name="trunk"><freejoint/><geom size="0.1"/>
+      <body name="h"><joint name="a" axis="1 0 0"/><geom size="0.01"/>
+        <body pos="0 0.05 0"><joint name="p" axis="0 0 1"/><geom size="0.01"/>
+          <body pos="0 0 -0.2"><joint name="k" axis="0 1 0"/><geom size="0.01"/>
+            <site name="f" pos="0 0 -0.2"/></body></body></body></body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    with pytest.raises(ValueError, match=r"leg 'L': joint 'p' must turn about the trunk's \+-y"):
+        LegGeometry.from_kinematics(model, "L", joints=("a", "p", "k"), foot="f")
