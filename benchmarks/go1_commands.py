@@ -86,15 +86,15 @@ REFERENCES = {
 
 
 def runs(
-    out: Path, variants: Mapping[str, str] = SHOWN
+    out: Path, variants: Mapping[str, str] = SHOWN, robot: str = "go1"
 ) -> dict[str, dict[int, dict[int, dict[str, Any]]]]:
     """``{variant: {seed: {checkpoint: record}}}`` of the current configs."""
     found: dict[str, dict[int, dict[int, dict[str, Any]]]] = {}
     for variant in variants:
-        sha = config_sha(variant_config("go1", variant, 0, 1))
+        sha = config_sha(variant_config(robot, variant, 0, 1))
         per_seed: dict[int, dict[int, dict[str, Any]]] = {}
         for seed in SEEDS:
-            records = [r for r in read_results(results_path(out, "go1", variant, seed))
+            records = [r for r in read_results(results_path(out, robot, variant, seed))
                        if r.get("config_sha") == sha]  # fmt: skip
             if records:
                 per_seed[seed] = {int(r["checkpoint"]): r for r in records}
