@@ -31,6 +31,7 @@ __all__ = [
     "CPGAction",
     "ENV_IDS",
     "FOOT_SPACE_IDS",
+    "MANY_QUADRUPEDS_ID",
     "RAW_ENV_IDS",
     "RAW_TWIN",
 ]
@@ -59,11 +60,22 @@ for _robot in ROBOTS.values() if register is not None else ():
                 max_episode_steps=_robot.max_episode_steps,
             )
 
+# One foot-space policy for several quadrupeds (cpg_env.many_quadrupeds): not a robot of the
+# table, the Go1, Spot and Barkour behind one observation and action space.
+MANY_QUADRUPEDS_ID = "cpg_env/QuadrupedsFoot-v0"
+if register is not None and MANY_QUADRUPEDS_ID not in registry:
+    register(
+        id=MANY_QUADRUPEDS_ID,
+        entry_point="cpg_env.many_quadrupeds:ManyQuadrupedsFoot",
+        max_episode_steps=1000,
+    )
+
 # Loaded on first use (PEP 562): the names that need MuJoCo, and the submodules as attributes.
 _LAZY = {"CPGAction": "cpg_env.wrappers"}
 _SUBMODULES = (
     "action_map",
     "foot_space",
+    "many_quadrupeds",
     "legs",
     "physics",
     "state",

@@ -108,8 +108,13 @@ def load_mjdata_arrays(data: mujoco.MjData, arrays: Mapping[str, np.ndarray]) ->
 
 # ---------------------------------------------------------------------------- env stacks
 def _layers(env: gym.Env) -> list[gym.Env]:
+    """The layers from the outer wrapper down; a layer whose ``state_arrays`` hold the state of
+    the envs below it (``holds_inner_state``: cpg_env.many_quadrupeds, whose inner env changes
+    with the episode's robot) ends the walk."""
     layers = [env]
-    while isinstance(layers[-1], gym.Wrapper):
+    while isinstance(layers[-1], gym.Wrapper) and not getattr(
+        layers[-1], "holds_inner_state", False
+    ):
         layers.append(layers[-1].env)
     return layers
 
