@@ -180,6 +180,11 @@ go1:
   # The two prior arms under CrossQ (configs/go1_prior_<arm>_crossq.yaml), untuned.
   prior_raw_crossq: {arm: raw, config: go1_prior_raw_crossq, suite: true}
   prior_cpg_crossq: {arm: cpg, config: go1_prior_cpg_crossq, suite: true}
+  # Their first trial: the 5000 warm-up steps taken by the policy itself with gSDE's small
+  # initial noise (log_std -3: about action 0, the prior's trot) instead of uniform random
+  # actions, which left both arms worse than their open loop at 20k.
+  prior_raw_crossq_sde: {arm: raw, config: go1_prior_raw_crossq, suite: true, set: [crossq.use_sde=true, crossq.use_sde_at_warmup=true]}
+  prior_cpg_crossq_sde: {arm: cpg, config: go1_prior_cpg_crossq, suite: true, set: [crossq.use_sde=true, crossq.use_sde_at_warmup=true]}
   # Tuning trials of the two prior arms (seed 100, scored on the command suite at 200k and
   # 1M, the budget of the arm's targets): the config of the day (base, log_std -1) and the
   # same two changes for each, the initial action noise down (log_std -2) and twice the
