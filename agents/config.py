@@ -270,7 +270,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
             raise ConfigError(f"eval.{sub} must be >= 1, got {config['eval'][sub]}")
     _check_env_kwargs(config["env_kwargs"])
     _check_log_std_schedule(config)
-    _check_env(config["env_id"], config["env_kwargs"])
+    _check_env(config["env_id"], config["env_kwargs"], config["vec_env"])
     # Last: these sections are checked against the trainers' own signatures, which imports
     # Stable-Baselines3 (and torch) or Ray, seconds on a busy machine; every other mistake
     # answers before that.
@@ -427,9 +427,10 @@ def _check_rllib(config: dict[str, Any]) -> None:
     check_rllib(config["rllib"])
 
 
-def _check_env(env_id: str, env_kwargs: dict[str, Any]) -> None:
+def _check_env(env_id: str, env_kwargs: dict[str, Any], vec_env: str = "dummy") -> None:
     """Build the env once, so that a bad keyword or value stops here, in one line, rather
-    than in a vectorised worker with a traceback."""
+    than in a vectorised worker with a traceback; ``vec_env: batched`` needs an id with a
+    native vector env."""
     import cpg_env  # noqa: F401  registers the ids
 
     module, _, registry_id = env_id.rpartition(":")
@@ -442,6 +443,14 @@ def _check_env(env_id: str, env_kwargs: dict[str, Any]) -> None:
     if registry_id not in gym.registry or not registry_id.startswith("cpg_env/"):
         known = ", ".join(sorted(i for i in gym.registry if i.startswith("cpg_env/")))
         raise ConfigError(f"unknown env_id {env_id!r}; registered cpg_env ids: {known}")
+    entry = gym.spec(registry_id).vector_entry_point
+    if vec_env == "batched" and not (
+        isinstance(entry, str) and entry.startswith("cpg_env.vector:")
+    ):
+        raise ConfigError(
+            f"vec_env: batched needs an id with a native vector env (cpg_env.vector); {env_id} "
+            "has none: use vec_env dummy or subproc"
+        )
     try:
         env = gym.make(registry_id, **env_kwargs)
     except (TypeError, ValueError, AssertionError, ZeroDivisionError) as err:

@@ -80,3 +80,14 @@ def test_config_errors_answer_before_the_trainer_is_imported(tmp_path, text):
 def test_a_ppo_typo_is_still_found(tmp_path):
     with pytest.raises(ConfigError, match="unknown config key 'ppo.n_step'"):
         load_config(write(tmp_path, "ppo: {n_step: 64}\n"))
+
+
+def test_batched_vec_env_needs_a_native_vector_env_and_says_so_before_a_run_starts(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("env_id: cpg_env/QuadrupedsFoot-v0\nvec_env: batched\n")
+    with pytest.raises(ConfigError, match=r"^vec_env: batched needs an id with a native vector "
+                                          r"env \(cpg_env.vector\); cpg_env/QuadrupedsFoot-v0 "
+                                          r"has none: use vec_env dummy or subproc$"):  # fmt: skip
+        load_config(path)
+    path.write_text("env_id: cpg_env/SpotFoot-v0\nvec_env: batched\n")
+    assert load_config(path)["vec_env"] == "batched"
