@@ -1,6 +1,9 @@
 """Steps per second of each CPG robot against its raw twin, side by side in one process.
 
-    python benchmarks/env_step.py [--steps 20000] [--repeats 5]
+    python benchmarks/env_step.py [--steps 20000] [--repeats 5] [--ids ID ...]
+
+``--ids`` takes joint-space and foot-space ids (``cpg_env/SpotFoot-v0``); each is timed against
+its robot's raw twin.
 
 Both envs come from gymnasium.make (same wrappers), step random actions drawn up front, and are
 timed in alternation, best of the repeats. The ratio is CPG steps/s over raw steps/s.
@@ -40,13 +43,14 @@ def main() -> None:
         "--ids",
         nargs="*",
         default=list(cpg_env.ENV_IDS),
-        help="CPG ids to time against their raw twins (default all)",
+        help="CPG or foot-space ids to time against their raw twins (default all CPG ids)",
     )
     args = parser.parse_args()
 
     print(f"{'robot':<26}{'raw steps/s':>12}{'CPG steps/s':>12}{'ratio':>8}")
     for env_id in args.ids:
-        cpg, raw = gym.make(env_id), gym.make(cpg_env.RAW_TWIN[env_id])
+        twin = cpg_env.robots.robot_for(env_id).raw_env_id
+        cpg, raw = gym.make(env_id), gym.make(twin)
         rng = np.random.default_rng(0)
         cpg_actions = rng.uniform(-1, 1, (args.steps, *shape(cpg)))
         raw_actions = rng.uniform(-1, 1, (args.steps, *shape(raw)))
