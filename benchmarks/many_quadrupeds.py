@@ -11,9 +11,8 @@ Trains the shared policy through ``train.py`` (one run per seed, resumed where a
 exists: ``<out>/runs/quadrupeds_cpg__s<seed>``), then evaluates it on each robot alone (its
 env with ``robots=[name]``: the same observation, the robot's size included) on the command
 suite, into ``<out>/many_quadrupeds_s<seed>.jsonl`` (one line per robot). ``--report`` only
-writes the tables. The single-robot arms' rows are their committed results (IQM over seeds) at
-1M steps, and at the checkpoint nearest the steps each robot saw in the shared run (a third of
-them).
+writes the tables. The single-robot arms' columns are their committed results (IQM over seeds)
+at 200k, 500k and 1M steps; each robot saw about a third of the shared run's steps.
 """
 
 from __future__ import annotations
@@ -35,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- many-quadrupeds:start -->", "<!-- many-quadrupeds:end -->"
 ROBOTS = {"go1": "Go1", "spot": "Spot", "barkour": "Barkour"}
 CONFIG = ROOT / "configs" / "quadrupeds_cpg.yaml"
+ALONE = (200_000, 500_000, 1_000_000)  # the single-robot arms' checkpoints shown
 
 
 def train(out: Path, seed: int, total: int) -> Path:
@@ -79,27 +79,26 @@ def table(out: Path) -> str:
             record = json.loads(line)
             shared[record["robot"]].append(record)
     steps = [r["timesteps"] for rs in shared.values() for r in rs if r.get("timesteps")]
-    per_robot = (max(steps) if steps else 1_000_000) / len(ROBOTS)
+    total = max(steps) if steps else 1_000_000
     lines = [
-        "| robot | one policy for three: planar (m/s), yaw (rad/s), fallen | trained alone, "
-        "nearest checkpoint to the steps it saw there | trained alone, 1M |",
-        "| --- | --- | --- | --- |",
+        f"| robot | one policy for three, {total:,} steps ({total // len(ROBOTS):,} per robot): "
+        "planar (m/s), yaw (rad/s), fallen | "
+        + " | ".join(f"trained alone, {step:,}" for step in ALONE)
+        + " |",
+        "| --- | --- |" + " --- |" * len(ALONE),
     ]
     for key, name in ROBOTS.items():
         alone = runs(out, {"cmd_steer": ""}, key)["cmd_steer"]
-        checkpoints = sorted({s for by in alone.values() for s in by})
-        near = min(checkpoints, key=lambda s: abs(s - per_robot)) if checkpoints else None
-
-        def cells(records: list[dict[str, Any]]) -> str:
-            if not records:
-                return "(not run)"
-            fallen = _cell(records, "fall_rate", 100, ".1f")
-            return f"{_cell(records, LIN)}, {_cell(records, YAW)}, {fallen} % (n={len(records)})"
-
-        near_cell = f"{near:,}: {cells(at(alone, near))}" if near is not None else "(not run)"
-        lines.append(f"| {name} | {cells(shared[key])} | {near_cell} | "
-                     f"{cells(at(alone, 1_000_000))} |")  # fmt: skip
+        cells = [_cells(shared[key])] + [_cells(at(alone, step)) for step in ALONE]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _cells(records: list[dict[str, Any]]) -> str:
+    if not records:
+        return "(not run)"
+    fallen = _cell(records, "fall_rate", 100, ".1f")
+    return f"{_cell(records, LIN)}, {_cell(records, YAW)}, {fallen} % (n={len(records)})"
 
 
 def main(argv: list[str] | None = None) -> int:
