@@ -70,7 +70,7 @@ OFF_POLICY_TEXT = (
     "env, one gradient step per env step after 5000 random ones, untuned), at the budgets "
     "off-policy learners are run at on a CPU (Gait in Eight: 2e4 steps). Scored on the same "
     "suite; wall time is the training's on one core of the 2-core machine, beside another run. "
-    "\"Policy warm-up\": the 5000 warm-up steps taken by the policy with gSDE's small initial "
+    '"Policy warm-up": the 5000 warm-up steps taken by the policy with gSDE\'s small initial '
     "noise (`use_sde`, `use_sde_at_warmup`; about action 0, the prior's trot) instead of "
     "uniform random actions; its wall time is beside three other runs. "
     "PPO's rows above start at 100k."
