@@ -10,7 +10,8 @@ markers).
 Trains the shared policy through ``train.py`` (one run per seed, resumed where a run directory
 exists: ``<out>/runs/quadrupeds_cpg__s<seed>``), then evaluates it on each robot alone (its
 env with ``robots=[name]``: the same observation, the robot's size included) on the command
-suite, into ``<out>/many_quadrupeds_s<seed>.jsonl`` (one line per robot). ``--report`` only
+suite, into ``<out>/many_quadrupeds/s<seed>.jsonl`` (one line per robot; a folder of its own,
+apart from benchmarks/learning.py's ``<robot>_<variant>_s<seed>.jsonl``). ``--report`` only
 writes the tables. The single-robot arms' columns are their committed results (IQM over seeds)
 at 200k, 500k and 1M steps; each robot saw about a third of the shared run's steps.
 """
@@ -67,14 +68,15 @@ def evaluate_run(run: Path, seed: int, out: Path) -> list[dict[str, Any]]:
             "robot": key, "seed": seed, "timesteps": int(manifest["num_timesteps"]),
             **{k: result[k] for k in (LIN, YAW, "fall_rate", "mean_return")},
         })  # fmt: skip
-    path = out / f"many_quadrupeds_s{seed}.jsonl"
+    path = out / "many_quadrupeds" / f"s{seed}.jsonl"
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("".join(json.dumps(r) + "\n" for r in records))
     return records
 
 
 def table(out: Path) -> str:
     shared: dict[str, list[dict[str, Any]]] = {key: [] for key in ROBOTS}
-    for path in sorted(out.glob("many_quadrupeds_s*.jsonl")):
+    for path in sorted((out / "many_quadrupeds").glob("s*.jsonl")):
         for line in path.read_text().splitlines():
             record = json.loads(line)
             shared[record["robot"]].append(record)
