@@ -57,6 +57,13 @@ class ManyQuadrupedsFoot(gym.Wrapper, gym.utils.EzPickle):
         ((70,), True)
     """
 
+    # A dict on the class: gymnasium.make checks a creator's metadata before building it, and a
+    # Wrapper's own is a property (Gymnasium 1.2 refuses that).
+    metadata: dict[str, Any] = {  # noqa: RUF012  Gymnasium's own attribute
+        "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
+        "render_fps": 50,
+    }
+
     def __init__(self, robots: Sequence[str] = ROBOTS, **kwargs: Any) -> None:
         from cpg_env.robots import ROBOTS as REGISTRY
         from cpg_env.robots import make_foot
