@@ -192,7 +192,6 @@ BARKOUR = quadruped_parts(
     BarkourRawEnv,
     BARKOUR_CPG,
     GAITS,
-    COUPLING,
     BARKOUR_OPEN_LOOP,
     BARKOUR_FOOT_OPEN_LOOP,
     BARKOUR_FOOT,

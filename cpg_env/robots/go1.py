@@ -109,7 +109,6 @@ PLAYGROUND_SCENE = (
     "scene_mjx_feetonly_flat_terrain.xml"
 )
 TIMESTEP = {"menagerie": 0.002, "playground": 0.004}  # s
-CONTROL_DT = 0.02  # s, 50 Hz under either physics
 INSTALL = 'pip install -e ".[go1]"'
 
 LEGS = ("FR", "FL", "RR", "RL")
@@ -117,7 +116,6 @@ CHANNELS = tuple(f"{leg}_{part}_joint" for leg in LEGS for part in ("hip", "thig
 ACTUATORS = tuple(f"{leg}_{part}" for leg in LEGS for part in ("hip", "thigh", "calf"))
 FEET = LEGS  # the foot geoms (spheres at the calves' tips) carry the legs' names
 TRUNK = "trunk"
-FRAME_SKIP = 10  # 2 ms physics steps, 50 Hz control (Menagerie's physics; Playground's: 5)
 ACTION_SCALE = 0.5  # rad per unit action, Playground's default
 GO1_BODY = QuadrupedBody(
     name="Go1",
@@ -298,9 +296,7 @@ GO1_OPEN_LOOP: dict[str, Any] = {
 # projected target (docs/foot_space.md).
 GO1_FOOT_OPEN_LOOP: dict[str, Any] = {"amplitude": 1.6, "frequency": 3.0}
 
-GO1 = quadruped_parts(
-    Go1Env, Go1RawEnv, GO1_CPG, GAITS, COUPLING, GO1_OPEN_LOOP, GO1_FOOT_OPEN_LOOP
-)
+GO1 = quadruped_parts(Go1Env, Go1RawEnv, GO1_CPG, GAITS, GO1_OPEN_LOOP, GO1_FOOT_OPEN_LOOP)
 
 # CPGAction kwargs for the Go1: phase shifts fixed to a gait preset, or learned with gait=None.
 go1_cpg = GO1.cpg_settings

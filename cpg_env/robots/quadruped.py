@@ -218,15 +218,15 @@ def quadruped_parts(
     raw_class: type[MujocoEnv],
     cpg: Mapping[str, Any],
     gaits: Mapping[str, Any],
-    coupling: Sequence[Sequence[int]],
     open_loop: dict[str, Any],
     foot_open_loop: dict[str, Any],
     foot_kwargs: Mapping[str, Any] | None = None,
 ) -> RobotParts:
     """A quadruped's :class:`~cpg_env.robots.task.RobotParts`: the shared task, the joint-space
-    CPG's defaults ``cpg`` with its gait presets on ``coupling`` (``gait``, ``gaits`` and
+    CPG's defaults ``cpg`` with its gait presets on its coupling (``gait``, ``gaits`` and
     ``gait_interval`` keywords), the open-loop presets of both layers and the foot-space CPG's
     keywords that differ on this robot."""
+    coupling = cpg["coupling"]
     return RobotParts(
         env_class,
         raw_class,

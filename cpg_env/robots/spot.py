@@ -171,5 +171,5 @@ SPOT_FOOT: dict[str, Any] = {"body_height": 0.468, "step_length": 0.287, "ground
 SPOT_FOOT_OPEN_LOOP: dict[str, Any] = {"amplitude": 1.955, "frequency": 2.25}
 
 SPOT = quadruped_parts(
-    SpotEnv, SpotRawEnv, SPOT_CPG, GAITS, COUPLING, SPOT_OPEN_LOOP, SPOT_FOOT_OPEN_LOOP, SPOT_FOOT
+    SpotEnv, SpotRawEnv, SPOT_CPG, GAITS, SPOT_OPEN_LOOP, SPOT_FOOT_OPEN_LOOP, SPOT_FOOT
 )
