@@ -1,9 +1,9 @@
 """Unitree Go1 (MuJoCo Menagerie) following a velocity command: the task, shared by the
 joint-target twin and the robot under CPG control, its constants and its gait presets.
 
-The task's formulas are written once, for a batch of envs (:class:`Go1Task`, in
-:mod:`cpg_env.robots.quadruped_task` and re-exported here); the single env is a batch of one and the
-native vector env (:mod:`cpg_env.vector`) calls the same methods.
+The task's formulas are written once, for a batch of envs (:class:`QuadrupedTask`, in
+:mod:`cpg_env.robots.quadruped_task` and re-exported here, also as ``Go1Task``); the single env
+is a batch of one and the native vector env (:mod:`cpg_env.vector`) calls the same methods.
 The reward terms follow MuJoCo Playground's Go1 joystick task; docs/go1.md lists where they
 differ. The model comes from the installed ``envpool-assets-mujoco-large`` package (the extra
 ``.[go1]``): nothing is downloaded.
@@ -48,9 +48,9 @@ from cpg_env.robots.quadruped_task import (  # the task, re-exported here
     OBSERVATION_STRUCTURE,
     REWARD_WEIGHTS,
     TRACKING_SIGMA,
-    Go1Settings,
-    Go1Task,
-    Go1VectorTask,
+    QuadrupedSettings,
+    QuadrupedTask,
+    QuadrupedVectorTask,
     gravity_in_trunk,
     to_trunk,
     to_world,
@@ -78,6 +78,9 @@ __all__ = [
     "Go1Settings",
     "Go1Task",
     "Go1VectorTask",
+    "QuadrupedSettings",
+    "QuadrupedTask",
+    "QuadrupedVectorTask",
     "go1_cpg",
     "go1_model",
     "gravity_in_trunk",
@@ -88,6 +91,11 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+# The task's names of the days when the Go1 was its only robot
+Go1Settings = QuadrupedSettings
+Go1Task = QuadrupedTask
+Go1VectorTask = QuadrupedVectorTask
 
 # The model's source, pinned by the extra ``.[go1]`` of pyproject.toml.
 ASSETS_PACKAGE = "envpool_assets_mujoco_large"

@@ -4,9 +4,9 @@ needs (foot and trunk contact sensors, a tracking camera) and the joint-space CP
 any leg order.
 
 The task itself (reward, observation, command schedule) is
-:class:`~cpg_env.robots.quadruped_task.Go1Task`, written for the Go1 first and the same for every
-quadruped with hip-thigh-calf legs; a robot changes its settings (home pose, command ranges,
-action scale), not its formulas.
+:class:`~cpg_env.robots.quadruped_task.QuadrupedTask`, written for the Go1 first and the same
+for every quadruped with hip-thigh-calf legs; a robot changes its settings (home pose, command
+ranges, action scale), not its formulas.
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ from cpg_env.robots.quadruped_task import (
     HOLD,
     OBSERVATION_STRUCTURE,
     TRACKING_SIGMA,
-    Go1Settings,
-    Go1Task,
-    Go1VectorTask,
+    QuadrupedSettings,
+    QuadrupedTask,
+    QuadrupedVectorTask,
     _finite,
 )
 from cpg_env.robots.task import RobotParts, with_gaits
@@ -230,7 +230,7 @@ def quadruped_parts(
     return RobotParts(
         env_class,
         raw_class,
-        Go1VectorTask,
+        QuadrupedVectorTask,
         with_gaits(cpg, gaits, coupling),
         open_loop,
         preset_keys=("gait", "gaits", "gait_interval"),
@@ -319,7 +319,7 @@ class QuadrupedEnv(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         self, model_path: str, timestep: float, task: tuple[Any, ...], **kwargs: Any
     ) -> None:
         """MujocoEnv's set-up at 50 Hz control, the model checked, the task built from
-        ``task``, :class:`~cpg_env.robots.quadruped_task.Go1Settings`' arguments (command,
+        ``task``, :class:`~cpg_env.robots.quadruped_task.QuadrupedSettings`' arguments (command,
         command_range, reward_weights, tracking_sigma, action_scale, reset_noise_scale,
         command_schedule), centred on the model's ``home`` keyframe."""
         kwargs.setdefault(
@@ -330,7 +330,7 @@ class QuadrupedEnv(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
         self._check_model(timestep)
         self.init_qpos = self.model.keyframe("home").qpos.copy()
         command, command_range, weights, sigma, scale, noise, schedule = task
-        self.task_settings = Go1Settings.create(
+        self.task_settings = QuadrupedSettings.create(
             command,
             command_range,
             weights,
@@ -341,7 +341,7 @@ class QuadrupedEnv(PerStepCommandsMixin, MujocoEnv, utils.EzPickle):
             command_schedule=schedule,
             home=self.init_qpos[7:].copy(),
         )
-        self.task = Go1Task(self.task_settings)
+        self.task = QuadrupedTask(self.task_settings)
         self._reset_command: FloatArray | None = None
         self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.observation_space = spaces.Box(-np.inf, np.inf, (_N_OBS,), np.float64)

@@ -1,7 +1,7 @@
 """The quadrupeds' velocity-command task, written once for a batch of envs: its settings, its
 constants (MuJoCo Playground's Go1 joystick terms, weights and command schedule), the formulas
-(:class:`Go1Task`, named for the robot it was written for; the single env is a batch of one)
-and their wrapper for the native vector env (:class:`Go1VectorTask`). No model here: the
+(:class:`QuadrupedTask`, written for the Go1 first; the single env is a batch of one) and
+their wrapper for the native vector env (:class:`QuadrupedVectorTask`). No model here: the
 shared env is :mod:`cpg_env.robots.quadruped`; :mod:`cpg_env.robots.go1` (which re-exports all
 of this) and :mod:`cpg_env.robots.spot` have the robots, their envs and their CPG presets. A
 robot changes the task's settings (home, command ranges, action scale), not its formulas.
@@ -28,9 +28,9 @@ __all__ = [
     "HOME",
     "OBSERVATION_STRUCTURE",
     "REWARD_WEIGHTS",
-    "Go1Settings",
-    "Go1Task",
-    "Go1VectorTask",
+    "QuadrupedSettings",
+    "QuadrupedTask",
+    "QuadrupedVectorTask",
     "gravity_in_trunk",
     "to_trunk",
     "to_world",
@@ -92,7 +92,7 @@ _N_OBS = sum(OBSERVATION_STRUCTURE.values())
 
 # ---------------------------------------------------------------------------- task
 @dataclass(frozen=True)
-class Go1Settings:
+class QuadrupedSettings:
     """The task's options, checked (see :class:`Go1Env` for their meaning)."""
 
     command: tuple[float, float, float] | None
@@ -120,7 +120,7 @@ class Go1Settings:
         dt: float,
         command_schedule: Any = "episode",
         home: FloatArray = HOME,
-    ) -> Go1Settings:
+    ) -> QuadrupedSettings:
         fixed = None if command is None else tuple(_finite("command", command, (3,)).tolist())
         bounds = _finite("command_range", command_range, (3, 2))
         if np.any(bounds[:, 1] < bounds[:, 0]):
@@ -219,7 +219,7 @@ def to_world(quat: FloatArray, v: FloatArray) -> FloatArray:
     return v + w * t + _cross(u, t)
 
 
-class Go1Task:
+class QuadrupedTask:
     """The command-following task for ``num_envs`` Go1s: state, observation and reward.
 
     The state per env is the command, the last action (the servo targets of the last physics
@@ -231,7 +231,7 @@ class Go1Task:
 
     STATE = ("command", "last_action", "air_time", "last_contact", "next_command")
 
-    def __init__(self, settings: Go1Settings, num_envs: int = 1) -> None:
+    def __init__(self, settings: QuadrupedSettings, num_envs: int = 1) -> None:
         self.settings = s = settings
         n = int(num_envs)
         self.command = np.zeros((n, 3))
@@ -407,8 +407,8 @@ class Go1Task:
             self.next_command[i] = self.draw_interval(rng)
 
 
-class Go1VectorTask(RobotTask):
-    """:class:`Go1Task` as the native vector env's task: the formulas the single env calls,
+class QuadrupedVectorTask(RobotTask):
+    """:class:`QuadrupedTask` as the native vector env's task: the formulas the single env calls,
     run on the batch's arrays."""
 
     reset_keys = ("command",)
@@ -416,8 +416,8 @@ class Go1VectorTask(RobotTask):
     def __init__(self, robot: MujocoEnv, num_envs: int = 1) -> None:
         super().__init__(robot, num_envs)
         self.init_qpos = robot.init_qpos.copy()
-        settings: Go1Settings = robot.task_settings  # type: ignore[attr-defined]
-        self.formulas = Go1Task(settings, num_envs)
+        settings: QuadrupedSettings = robot.task_settings  # type: ignore[attr-defined]
+        self.formulas = QuadrupedTask(settings, num_envs)
         self._pending: list[tuple[FloatArray, int]] = []
         self._ctrl = self._force = np.zeros((0, robot.model.nu))
 

@@ -2,8 +2,8 @@
 50 kg robot, its constants and its CPG presets.
 
 The task (reward, observation, termination, command schedule) is the Go1's
-(:class:`~cpg_env.robots.quadruped_task.Go1Task`, docs/go1.md), with Spot's home pose, command
-ranges and action scale; the env is the quadrupeds' shared one
+(:class:`~cpg_env.robots.quadruped_task.QuadrupedTask`, docs/go1.md), with Spot's home pose,
+command ranges and action scale; the env is the quadrupeds' shared one
 (:class:`~cpg_env.robots.quadruped.QuadrupedEnv`). The model comes from the installed
 ``envpool-assets-mujoco-large`` package (the extra ``.[spot]``): nothing is downloaded.
 

@@ -130,10 +130,11 @@ def test_termination_when_tipped_over_or_trunk_on_the_floor():
 
 
 def test_reward_terms_at_a_known_state():
-    settings = go1.Go1Settings.create(
+    settings = go1.QuadrupedSettings.create(
         (0.5, 0.0, 0.3), go1.COMMAND_RANGE, None, 0.25, 0.5, 0.0, dt=DT
     )
-    task = go1.Go1Task(settings)
+    task = go1.QuadrupedTask(settings)
+    assert (go1.Go1Task, go1.Go1Settings) == (go1.QuadrupedTask, go1.QuadrupedSettings)  # old names
     task.reset(0, np.array([[0.5, 0.0, 0.3]]))
     yaw = np.pi / 2
     qpos = np.r_[0.0, 0.0, 0.3, quat([0, 0, 1], yaw), go1.HOME + 0.1]
