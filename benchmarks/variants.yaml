@@ -197,6 +197,15 @@ go1:
   prior_raw_logstd_m2: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
   prior_cpg_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, "env_kwargs.command_prior={correction_step: 0.08}"]}
   prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.joint_residual=1.0]}
+  # A second round of the same trials for both prior arms, from their configs (log_std -2):
+  # a faster learner (learning rate 1e-3 instead of 3e-4; twice the epochs per rollout),
+  prior_cpg_lr1e3: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.learning_rate=0.001]}
+  prior_raw_lr1e3: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.learning_rate=0.001]}
+  prior_cpg_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.n_epochs=10]}
+  prior_raw_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
+  # and half the authority of the action (corrections of +-2 cm; residuals 0.25 rad per unit)
+  prior_cpg_narrow: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.02}"]}
+  prior_raw_narrow: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.joint_residual=0.25]}
   # The two prior arms' configs until those trials (log_std -1): their benchmark results
   # (seeds 1-3 to 3M) are kept under these names.
   prior_cpg_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
