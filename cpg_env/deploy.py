@@ -221,10 +221,14 @@ class _FootCPG:
             self.prior_dp = dp.copy()
 
     def _prior_inputs(self, command: FloatArray, action: FloatArray | None) -> FloatArray:
+        """The prior's CPG inputs; ``action`` None at a reset (no correction, and the step
+        directions not yet the CPG's)."""
         assert self.prior is not None
         corrections = None if self.residual is not None or action is None else action[None]
         step = self.trajectory.step_length
-        return prior_inputs(self.prior, step, self.prior_dp, command[None], corrections)[0]
+        direction = None if action is None else self.cpg.delta.T
+        u = prior_inputs(self.prior, step, self.prior_dp, command[None], corrections, direction)
+        return u[0]
 
     def reset(self, phase: FloatArray | None, rng: np.random.Generator, command: Any) -> None:
         if self.gait_command is not None:  # an episode starts at its gait's own shifts
@@ -253,6 +257,8 @@ class _FootCPG:
         else:
             self.cpg.set_inputs(self._prior_inputs(command, a), validate=False)
         states = self.cpg.rollout_states(self.frame_skip)
+        if self.prior is not None:
+            self.cpg.wrap_offsets()
         n = self.n
         direction = states[..., 2 * n : 3 * n] if self.steers else None
         feet = self.trajectory.targets(states[..., n : 2 * n], states[..., :n], self.legs.hip,

@@ -214,16 +214,22 @@ class FootSpaceCPG(FootSpaceSetup, gym.Wrapper, gym.utils.EzPickle):
 
     # ------------------------------------------------------------------ set-up
     def prior_inputs(
-        self, command: FloatArray, actions: FloatArray, shifts: FloatArray | None = None
+        self,
+        command: FloatArray,
+        actions: FloatArray,
+        shifts: FloatArray | None = None,
+        direction: FloatArray | None = None,
     ) -> FloatArray:
         """The CPG's inputs ``(N, 3n + m)`` of the prior at commands ``(N, 3)`` with clipped
         actions ``(N, k)`` (their corrections; none for the joint-target twin):
         :func:`cpg_env.foot_trajectory.prior_inputs`; ``shifts``: each env's target phase
-        shifts ``(N, m)`` (a gait command's), else the layer's gait's."""
+        shifts ``(N, m)`` (a gait command's), else the layer's gait's; ``direction``: the
+        CPG's step-direction states ``(N, n)`` (None at a reset)."""
         assert self.prior is not None
         corrections = None if self.residual_scale is not None else actions
         dp = self._prior_dp if shifts is None else shifts
-        return prior_inputs(self.prior, self.trajectory.step_length, dp, command, corrections)
+        step = self.trajectory.step_length
+        return prior_inputs(self.prior, step, dp, command, corrections, direction)
 
     def reset_inputs(self, command: FloatArray, shifts: FloatArray | None = None) -> FloatArray:
         """The CPG's inputs at a reset ``(N, 3n + m)``: zero steps (``mu = 1``) in the prior's
@@ -309,13 +315,16 @@ class FootSpaceCPG(FootSpaceSetup, gym.Wrapper, gym.utils.EzPickle):
             self.cpg.set_inputs(self.u0 + action @ self.U, validate=False)
             projected = self._commands_of_cpg()
         else:
-            u = self.prior_inputs(self._task.command, action[None])
+            u = self.prior_inputs(self._task.command, action[None], direction=self.cpg.delta.T)
             self.cpg.set_inputs(u[0], validate=False)
             projected = self._commands_of_cpg()
+            self.cpg.wrap_offsets()  # the directions' states stay within [-pi, pi)
             if self.residual_scale is not None:
                 self._commands[:, self.servos] += self.residual_scale * action
         obs, reward, terminated, truncated, info = self.env.step(self._zero_action)
-        state = self._states[-1]
+        # with the prior, the state after its directions' wrap (the vector env's and the
+        # deploy runtime's); else the rollout's last, the same state
+        state = self._states[-1] if self.prior is None else self.cpg.state[0]
         schedule = self.gait_schedule
         if schedule is not None:
             info["gait"] = int(schedule.index[0])  # the gait this step ran

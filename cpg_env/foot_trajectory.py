@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cpg_env.cpg import nearest_shifts
+
 __all__ = [
     "COMMAND_PRIOR",
     "DUTY_FACTOR",
@@ -236,6 +238,7 @@ def prior_inputs(
     phase_shifts: FloatArray,
     command: FloatArray,
     corrections: FloatArray | None,
+    direction: FloatArray | None = None,
 ) -> FloatArray:
     """The CPG's inputs ``(N, 3n + m)``, laid out ``[omega | dp | R | offset]``, of the prior at
     commands ``(N, 3)``: ``omega`` of ``frequency + df``, the gait's ``phase_shifts`` ``(m,)``
@@ -243,7 +246,11 @@ def prior_inputs(
     ``mu = 1 + |h| / step_length`` and ``psi = atan2(h_y, h_x)`` of
     ``h = half_steps(command) + dh``; ``corrections``: clipped actions ``(N, 3n)``,
     ``[step_x | step_y | frequency]`` per leg in ``[-1, 1]``, or None (the joint-target twin:
-    the prior alone)."""
+    the prior alone); ``direction``: the CPG's step-direction states ``(N, n)``, or None (at a
+    reset). Given them, each ``psi`` is taken modulo 2 pi nearest to its leg's state
+    (:func:`cpg_env.cpg.nearest_shifts`), so the critically damped direction turns the short
+    way: a step that points backward (``psi`` near pi) would otherwise turn through forward
+    whenever a small correction flipped ``h_y``'s sign (``atan2`` jumps from pi to -pi)."""
     n = prior.reference_xy.shape[0]
     m = phase_shifts.shape[-1]
     h = prior.half_steps(command)
@@ -257,5 +264,6 @@ def prior_inputs(
     u[:, :n] = TWO_PI * f
     u[:, n : n + m] = phase_shifts
     u[:, n + m : 2 * n + m] = 1.0 + np.sqrt(np.square(h).sum(axis=-1)) / step_length
-    u[:, 2 * n + m :] = np.arctan2(h[..., 1], h[..., 0])
+    psi = np.arctan2(h[..., 1], h[..., 0])
+    u[:, 2 * n + m :] = psi if direction is None else nearest_shifts(psi, direction)
     return u

@@ -258,10 +258,13 @@ class FootSpaceVectorEnv(RobotVectorEnv):
                 self._inputs[:, self._dp] = gaits.shifts
         else:
             shifts = None if gaits is None else gaits.shifts
-            self._inputs[:] = layer.prior_inputs(self._command(), clipped, shifts)
+            direction = self.cpg.delta
+            self._inputs[:] = layer.prior_inputs(self._command(), clipped, shifts, direction)
         self.cpg.set_inputs(self._inputs, validate=False)
         # (as the single env's rollout: the phases and amplitudes bit for bit)
         self._states = self.cpg.rollout_states(self.frame_skip).transpose(1, 0, 2)
+        if layer.prior is not None:
+            self.cpg.wrap_offsets()
         self._targets = layer.foot_targets(self._states)
         q, projected = layer.legs.ik(self._targets)
         self._ctrl[:, :, layer.servos] = q.reshape(self.num_envs, self.frame_skip, -1)

@@ -332,6 +332,19 @@ class Network:
         self._phi -= TWO_PI * np.floor(self._phi[:1] / TWO_PI)
         self._next_wrap = self._updates + WRAP_EVERY
 
+    def wrap_offsets(self) -> None:
+        """Move each offset state and its target together by whole turns, the state into
+        ``[-pi, pi)``: for offsets that are angles (the foot-space CPG's step directions), whose
+        outputs and rates this leaves as they were. A no-op where every state lies there."""
+        turns = np.floor((self._delta + np.pi) / TWO_PI)
+        if not turns.any():
+            return
+        shift = TWO_PI * turns
+        self._delta -= shift
+        self._h[self.n :] -= self._kappa_col[self.n :] * shift  # h = dt delta' + kappa delta
+        self._offset -= shift
+        self._dirty = True
+
     def _advance(self, steps: int) -> FloatArray:
         """Advance ``steps`` updates; return the states after each, (steps, 5n, rows)."""
         W = self._rollouts.get(steps)

@@ -293,3 +293,58 @@ def test_vector_env_draws_no_command_for_an_env_that_resets(monkeypatch):
                 done[i] = terminated or truncated
             np.testing.assert_allclose(o, obs[i], rtol=0, atol=1e-12)
     assert resets >= 6
+
+
+def test_step_directions_turn_the_short_way_when_a_correction_flips_their_side():
+    """A backward command puts every leg's step direction at pi; a correction of +-1 mm on
+    the lateral half step moves ``atan2`` between about pi and -pi. Given the CPG's direction
+    states, the targets stay within pi of them (the same angles modulo 2 pi); without them
+    (at a reset) they are ``atan2``'s own."""
+    env = make_foot("Go1", **PRIOR)
+    foot = layer(env)
+    command = np.array([[-0.4, 0.0, 0.0]])
+    corrections = np.zeros((1, 12))
+    corrections[0, 4:8] = [0.025, -0.025, 0.025, -0.025]  # step_y: +-1 mm at 4 cm per unit
+    free = foot.prior_inputs(command, corrections)[0, -4:]
+    np.testing.assert_allclose(np.abs(free), np.pi, atol=0.05)
+    assert np.ptp(free) > 6.0  # atan2's jump: two legs near pi, two near -pi
+    state = np.full((1, 4), np.pi - 0.01)
+    held = foot.prior_inputs(command, corrections, direction=state)[0, -4:]
+    assert np.all(np.abs(held - state[0]) < 0.05)
+    np.testing.assert_allclose(np.cos(held), np.cos(free), atol=1e-12)
+    np.testing.assert_allclose(np.sin(held), np.sin(free), atol=1e-12)
+
+
+@pytest.mark.parametrize("vector", [False, True], ids=["single", "vector"])
+def test_a_backward_step_keeps_pointing_backward_under_noisy_corrections(vector):
+    """Walking backward with small random lateral corrections (the policy's noise): every
+    leg's step direction keeps pointing backward (cos psi < -0.9) at every step, and its state
+    stays within [-pi, pi) at the end of each step. Before the directions turned the short way,
+    each flip of a correction's sign swept a direction through forward."""
+    rng = np.random.default_rng(3)
+    n = 2 if vector else 1
+    kwargs = {**PRIOR, "command": (-0.4, 0.0, 0.0)}
+    if vector:
+        envs = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+        envs.reset(seed=0)
+        cpg = envs.unwrapped.cpg
+    else:
+        env = gym.make(ENV_ID, **kwargs)
+        env.reset(seed=0)
+        cpg = layer(env).cpg
+    worst = np.inf
+    for _ in range(60):
+        action = np.zeros((n, 12))
+        action[:, 4:8] = rng.uniform(-0.05, 0.05, (n, 4))
+        if vector:
+            _, _, terminated, truncated, info = envs.step(action)
+            psi = info["cpg_state"][:, -4:]
+            assert not np.any(terminated | truncated)
+        else:
+            _, _, terminated, truncated, info = env.step(action[0])
+            psi = info["cpg_state"][-4:]
+            assert not (terminated or truncated)
+        worst = min(worst, float(-np.cos(psi).max()))
+        delta = cpg.delta
+        assert np.all((delta >= -np.pi) & (delta < np.pi))
+    assert worst > 0.9, f"a step direction turned toward forward: -cos(psi) fell to {worst}"

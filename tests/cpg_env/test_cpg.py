@@ -716,3 +716,42 @@ def test_reset_at_rest_can_start_the_offsets_at_a_given_pose():
         cpg.reset(at_rest=True, rest_offset=[0.0, 1.0, 2.0])
     with pytest.raises(ValueError, match="rest_offset"):
         cpg.reset(at_rest=True, rest_offset=[0.0, np.nan])
+
+
+def test_wrap_offsets_moves_angle_offsets_by_whole_turns_and_nothing_else():
+    """``wrap_offsets`` brings each offset state into [-pi, pi) with its target, by whole
+    turns: the offsets then follow the same closed-form approach, 2 pi k apart, at the same
+    rates, against an unwrapped copy; a batch row equals the single network as it did."""
+    b, dt, start, target = 6.0, 0.01, np.array([3.0, -3.0, 0.2]), np.array([3.5, -4.0, 0.1])
+    kwargs = dict(R=0.3, omega=2.0, mu=1.0, a=5.0, b=b, dt=dt)
+    cpg = CPG(3, offset=target, **kwargs)
+    cpg.reset([0.0, 1.0, 2.0], at_rest=True, rest_offset=start)
+    batch = BatchCPG(3, offset=target, batch_size=2, exact=True, **kwargs)
+    batch.reset([0.0, 1.0, 2.0], at_rest=True, rest_offset=start)
+    for _ in range(8):  # rollouts of 5 updates, as the foot-space envs step
+        cpg.rollout_states(5)
+        batch.rollout_states(5)
+    before = copy.deepcopy(cpg)
+    assert cpg.delta[0, 0] > np.pi and cpg.delta[1, 0] < -np.pi  # past the turn both ways
+    cpg.wrap_offsets()
+    batch.wrap_offsets()
+    turns = np.array([1.0, -1.0, 0.0])
+    np.testing.assert_allclose(cpg.delta[:, 0], before.delta[:, 0] - 2 * np.pi * turns, atol=1e-12)
+    np.testing.assert_allclose(cpg.offset[:, 0], target - 2 * np.pi * turns, atol=1e-12)
+    assert np.all((cpg.delta >= -np.pi) & (cpg.delta < np.pi))
+    np.testing.assert_allclose(cpg.delta_dot, before.delta_dot, rtol=0, atol=1e-9)
+    for k in range(5, 60, 5):
+        cpg.rollout_states(5)
+        before.rollout_states(5)
+        batch.rollout_states(5)
+        t = (40 + k) * dt
+        closed = target + (start - target) * (1 + b * t / 2) * np.exp(-b * t / 2)
+        np.testing.assert_allclose(before.delta[:, 0], closed, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cpg.delta[:, 0] + 2 * np.pi * turns, closed, atol=1e-12)
+        np.testing.assert_allclose(cpg.delta_dot, before.delta_dot, rtol=0, atol=1e-9)
+        # phases, amplitudes and offsets bit for bit, the rates to rounding (as unwrapped)
+        np.testing.assert_array_equal(batch.state[0, :9], cpg.state[0, :9])
+        np.testing.assert_allclose(batch.state[0, 9:], cpg.state[0, 9:], rtol=0, atol=1e-12)
+    untouched = copy.deepcopy(cpg.state)
+    cpg.wrap_offsets()  # all within [-pi, pi) already: nothing moves
+    np.testing.assert_array_equal(cpg.state, untouched)
