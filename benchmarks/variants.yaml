@@ -206,6 +206,11 @@ go1:
   # and half the authority of the action (corrections of +-2 cm; residuals 0.25 rad per unit)
   prior_cpg_narrow: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.02}"]}
   prior_raw_narrow: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.joint_residual=0.25]}
+  # The two prior arms' configs as they are, trained after the prior's step directions were
+  # made to turn the short way (cpg_env.foot_trajectory.prior_inputs): every result of the
+  # prior arms above and below was trained before that fix, under the same configs.
+  prior_cpg_short: {arm: cpg, config: go1_prior_cpg, suite: true}
+  prior_raw_short: {arm: raw, config: go1_prior_raw, suite: true}
   # The two prior arms' configs until those trials (log_std -1): their benchmark results
   # (seeds 1-3 to 3M) are kept under these names.
   prior_cpg_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
