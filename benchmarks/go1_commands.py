@@ -8,16 +8,18 @@ markers).
 The arms (variants of benchmarks/variants.yaml): ``cmd_raw``, the joint-target twin around
 home; ``cmd_steer``, the foot-space CPG with learned step directions; ``prior_raw``, the twin
 as joint-target residuals around the command prior's trot; ``prior_cpg``, the foot-space CPG
-around the prior (and the two prior arms' configs before their tuning, log_std -1, trained to
-3M: ``prior_raw_logstd_m1`` and ``prior_cpg_logstd_m1``). Errors and falls are IQMs over
-seeds of each run's mean over the suite's 29 episodes, with 95 % stratified bootstrap
-intervals; P(X better) is the probability of
-improvement on the planar error (lower is better), rliable's, with its interval. The
-references: the prior open loop (action 0 of ``prior_cpg``, and of ``prior_raw``: the same
-trajectory) and standing at home (action 0 of the twin), on the same suite. Smoothness and
-energy of the applied forces (agents.metrics, IQM over seeds): Sm, CAPS smoothness (lower is
-smoother), jerk, the mean |second difference| of the forces per physics step (N m), and the
-cost of transport over the path walked.
+around the prior. ``prior_raw_short`` and ``prior_cpg_short`` are the two prior arms' configs
+trained after the prior's step directions were made to turn the short way; the targets are
+theirs. ``prior_raw``, ``prior_cpg`` (and their configs before their tuning, log_std -1,
+trained to 3M: ``prior_raw_logstd_m1`` and ``prior_cpg_logstd_m1``) were trained before. Errors
+and falls are IQMs over seeds of each run's mean over the suite's 29 episodes, with 95 %
+stratified bootstrap intervals; P(X better) is the probability of improvement on the planar
+error (lower is better), rliable's, with its interval. The references: the prior open loop
+(action 0 of ``prior_cpg``, and of ``prior_raw``: the same trajectory) and standing at home
+(action 0 of the twin), on the same suite. Smoothness and energy of the applied forces
+(agents.metrics, IQM over seeds): Sm, CAPS smoothness (lower is smoother), jerk, the mean
+|second difference| of the forces per physics step (N m), and the cost of transport over the
+path walked.
 """
 
 from __future__ import annotations
@@ -48,13 +50,18 @@ START, END = "<!-- go1-commands:start -->", "<!-- go1-commands:end -->"
 ARMS = {
     "cmd_raw": "joint targets",
     "cmd_steer": "foot-space CPG, steering",
-    "prior_raw": "prior + joint residuals",
-    "prior_cpg": "prior + foot-space CPG",
+    "prior_raw_short": "prior + joint residuals",
+    "prior_cpg_short": "prior + foot-space CPG",
 }
-# The prior arms' configs before their tuning (log_std -1), whose runs went on to 3M.
+# The prior arms whose targets the study checks (the configs after the direction fix).
+PRIOR_RAW, PRIOR_CPG = "prior_raw_short", "prior_cpg_short"
+# Trained before the prior's step directions turned the short way: the same two configs, and
+# the prior arms' configs before their tuning (log_std -1), whose runs went on to 3M.
 EARLIER = {
-    "prior_raw_logstd_m1": "prior + joint residuals, log_std -1",
-    "prior_cpg_logstd_m1": "prior + foot-space CPG, log_std -1",
+    "prior_raw": "prior + joint residuals, before the fix",
+    "prior_cpg": "prior + foot-space CPG, before the fix",
+    "prior_raw_logstd_m1": "prior + joint residuals, log_std -1, before the fix",
+    "prior_cpg_logstd_m1": "prior + foot-space CPG, log_std -1, before the fix",
 }
 SHOWN = {**ARMS, **EARLIER}
 # The two prior arms under CrossQ (configs/go1_prior_<arm>_crossq.yaml), at off-policy budgets.
@@ -229,14 +236,14 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"{abs(drift):.3f} m/s (0.05: "
             f"{verdict(stand['tracking_error_lin_vel'] <= 0.05)})."
         )
-    cpg, raw = found["prior_cpg"], found["prior_raw"]
+    cpg, raw = found[PRIOR_CPG], found[PRIOR_RAW]
     last = max((s for by in cpg.values() for s in by if s <= 1_000_000), default=None)
     if last is not None:
         records = at(cpg, last)
         lin, yaw = (iqm_ci(np.array([r[k] for r in records]))[0] for k in (LIN, YAW))
         falls = iqm_ci(np.array([r["fall_rate"] for r in records]))[0]
         out.append(
-            f"- prior_cpg at {last:,} (n={len(records)}): planar error {lin:.3f} m/s (target "
+            f"- {PRIOR_CPG} at {last:,} (n={len(records)}): planar error {lin:.3f} m/s (target "
             f"0.20: {verdict(lin <= 0.20)}), yaw error {yaw:.3f} rad/s (0.25: "
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
@@ -251,9 +258,9 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
                                    for k in (LIN, YAW, "fall_rate"))  # fmt: skip
                 cells.append(f"{v} (n={len(records)}) planar error {lin:.3f} m/s, yaw error "
                              f"{yaw:.3f} rad/s, falls {100 * falls:.1f} %")  # fmt: skip
-        out.append(f"- At {long:,} steps, the best CPG arm and the best twin: "
+        out.append(f"- At {long:,} steps, the best CPG arm and the best twin, before the fix: "
                    f"{'; '.join(cells)}.")  # fmt: skip
-    twins = {v: found[v] for v in ("cmd_raw", "prior_raw") if found[v]}
+    twins = {v: found[v] for v in ("cmd_raw", PRIOR_RAW) if found[v]}
     if twins and cpg:
         cpg_steps = [first_reached(by)[0] for by in cpg.values()]
         best_twin, twin_steps = None, []
@@ -263,14 +270,14 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
                 best_twin, twin_steps = v, steps
         c, t = _median_reach(cpg_steps), _median_reach(twin_steps)
         out.append(
-            f"- prior_cpg reaches {TARGET} m/s in at most a third of the steps of the best twin "
+            f"- {PRIOR_CPG} reaches {TARGET} m/s in at most a third of the steps of the best twin "
             f"({best_twin}): {verdict(c <= t / 3)} (median first checkpoint {_steps(c)} against "
             f"{_steps(t)})."
         )
     if at(cpg, 200_000) and at(raw, 200_000):
         p, lo, hi = _p_better(at(cpg, 200_000), at(raw, 200_000))
         out.append(
-            f"- prior_cpg ahead of prior_raw at 200k with P(improvement) > 0.75 on the planar "
+            f"- {PRIOR_CPG} ahead of {PRIOR_RAW} at 200k with P(improvement) > 0.75 on the planar "
             f"error: {verdict(p > 0.75)} (P = {p:.2f} [{lo:.2f}, {hi:.2f}])."
         )
     return "\n".join(out)
@@ -375,7 +382,7 @@ def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     rows = [(v, 1_000_000) for v in SHOWN]
-    rows += [(v, LONG_RUN) for v in ("prior_cpg", "prior_raw", *EARLIER)]
+    rows += [(v, LONG_RUN) for v in (PRIOR_CPG, PRIOR_RAW, *EARLIER)]
     for v, step in rows:
         name = SHOWN[v]
         records = at(found[v], step)

@@ -42,22 +42,22 @@ def write(out: Path, variant: str, seed: int, errors: dict[int, float]) -> None:
 
 @pytest.mark.slow  # rliable's bootstraps, a few seconds each
 def test_first_reached_and_the_targets_verdicts(tmp_path):
-    # prior_cpg reaches 0.25 at 100k on both seeds, prior_raw at 500k and never
+    # the CPG arm reaches 0.25 at 100k on both seeds, the twin at 500k and never
     for seed in (1, 2):
-        write(tmp_path, "prior_cpg", seed, {100_000: 0.24, 200_000: 0.2, 1_000_000: 0.15})
-    write(tmp_path, "prior_raw", 1, {100_000: 0.4, 200_000: 0.3, 500_000: 0.25})
-    write(tmp_path, "prior_raw", 2, {100_000: 0.5, 200_000: 0.45, 500_000: 0.3})
+        write(tmp_path, "prior_cpg_short", seed, {100_000: 0.24, 200_000: 0.2, 1_000_000: 0.15})
+    write(tmp_path, "prior_raw_short", 1, {100_000: 0.4, 200_000: 0.3, 500_000: 0.25})
+    write(tmp_path, "prior_raw_short", 2, {100_000: 0.5, 200_000: 0.45, 500_000: 0.3})
     found = go1_commands.runs(tmp_path)
-    assert go1_commands.first_reached(found["prior_raw"][1]) == (500_000, 500.0)
-    assert go1_commands.first_reached(found["prior_raw"][2])[0] == 0
+    assert go1_commands.first_reached(found["prior_raw_short"][1]) == (500_000, 500.0)
+    assert go1_commands.first_reached(found["prior_raw_short"][2])[0] == 0
     text = go1_commands.targets(found, {})
-    assert "planar error 0.150 m/s (target 0.20: **met**)" in text
-    assert "(prior_raw): **met** (median first checkpoint 100,000 against not reached)" in text
+    assert "_short at 1,000,000 (n=2): planar error 0.150 m/s (target 0.20: **met**)" in text
+    assert "(prior_raw_short): **met** (median first checkpoint 100,000 against not" in text
     assert "P(improvement) > 0.75 on the planar error: **met** (P = 1.00" in text
     reach = go1_commands.reach_table(found)
     assert "| prior + joint residuals | 1 of 2 | 500,000, not reached | 500, - |" in reach
     tables = go1_commands.tables(found, {})
-    assert "| 1,000,000 (n=0/0/0/2/0/0) |" in tables  # the four arms, then the earlier configs
+    assert "| 1,000,000 (n=0/0/0/2/0/0/0/0) |" in tables  # the four arms, then the earlier ones
 
 
 def test_records_of_another_config_are_left_out(tmp_path):
