@@ -86,7 +86,9 @@ TUNING_TEXT = (
     "Under the protocol of [benchmarks.md](benchmarks.md): the same trials for both prior "
     "arms, seed 100 (not a benchmark seed), each scored on the command suite (planar error "
     "m/s, yaw-rate error rad/s, falls) at 200k and at 1M; the best at 200k became the arm's "
-    "config. log_std -1 was the config of the day (`prior_*_base`)."
+    "config. log_std -1 was the config of the day (`prior_*_base`). A second round from the "
+    "tuned configs (log_std -2; `_lr1e3`, `_epochs10`, `_narrow`) ran at 200k only. Every trial "
+    "ran before the prior's step directions turned the short way; none since."
 )
 SEEDS = range(10)
 TARGET = 0.25  # m/s of planar error: "follows its commands"
@@ -374,14 +376,14 @@ def off_policy_table(found: dict[str, dict[int, dict[int, dict[str, Any]]]]) -> 
 
 
 def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
-    """The README's table: every arm at 1M, the prior arms at 3M (IQM over seeds), and the
-    references."""
+    """The README's table: the four arms at 1M, the prior arms at 3M (IQM over seeds; those
+    before the fix where none after it ran that long), and the references."""
     lines = [
         "| arm (suite) | steps | seeds | planar error (m/s) | yaw-rate error (rad/s) | "
         "fallen | Sm of the forces |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    rows = [(v, 1_000_000) for v in SHOWN]
+    rows = [(v, 1_000_000) for v in ARMS]
     rows += [(v, LONG_RUN) for v in (PRIOR_CPG, PRIOR_RAW, *EARLIER)]
     for v, step in rows:
         name = SHOWN[v]
