@@ -334,8 +334,9 @@ class Network:
 
     def wrap_offsets(self) -> None:
         """Move each offset state and its target together by whole turns, the state into
-        ``[-pi, pi)``: for offsets that are angles (the foot-space CPG's step directions), whose
-        outputs and rates this leaves as they were. A no-op where every state lies there."""
+        ``[-pi, pi)``: for offsets that are angles (the foot-space CPG's step directions). The
+        rates and the dynamics stay as they were; the outputs move by the same whole turns. A
+        no-op where every state lies there."""
         turns = np.floor((self._delta + np.pi) / TWO_PI)
         if not turns.any():
             return
