@@ -38,6 +38,7 @@ def write(out: Path, robot: str, variant: str, seed: int, errors: dict[int, floa
     (out / f"{robot}_{variant}_s{seed}.jsonl").write_text("\n".join(lines) + "\n")
 
 
+@pytest.mark.slow  # rliable's bootstraps, a few seconds each
 def test_the_table_reads_the_current_runs_and_scores_the_cpg_against_the_twin(tmp_path):
     for seed in (0, 1, 2):
         write(tmp_path, "spot", "cmd_steer", seed, {100_000: 0.6, 200_000: 0.3 + 0.01 * seed})
@@ -56,6 +57,7 @@ def test_the_table_reads_the_current_runs_and_scores_the_cpg_against_the_twin(tm
     assert "0.545, 0.232, 0.0 %, 11.6" in rows["| standing at home"]
 
 
+@pytest.mark.slow  # rliable's bootstraps, a few seconds each
 def test_main_writes_its_report_beside_results_that_are_not_the_committed_ones(tmp_path):
     for seed in (0, 1):
         for variant in ("cmd_steer", "cmd_raw"):
