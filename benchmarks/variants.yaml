@@ -211,6 +211,19 @@ go1:
   # prior arms above and below was trained before that fix, under the same configs.
   prior_cpg_short: {arm: cpg, config: go1_prior_cpg, suite: true}
   prior_raw_short: {arm: raw, config: go1_prior_raw, suite: true}
+  # A third round of tuning trials, the first after that fix (seed 100; the CPG arm scored at
+  # 200k and 1M, where its targets are, the twin at 200k): each config as it is, and from it
+  # the initial noise up again (log_std -1: the fix removed what made noise cost falls), a
+  # faster learner (learning rate 1e-3; 10 epochs), twice the CPG arm's corrections (+-8 cm).
+  prior_cpg_r3_base: {arm: cpg, config: go1_prior_cpg, suite: true}
+  prior_raw_r3_base: {arm: raw, config: go1_prior_raw, suite: true}
+  prior_cpg_r3_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  prior_raw_r3_logstd_m1: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  prior_cpg_r3_lr1e3: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.learning_rate=0.001]}
+  prior_raw_r3_lr1e3: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.learning_rate=0.001]}
+  prior_cpg_r3_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.n_epochs=10]}
+  prior_raw_r3_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
+  prior_cpg_r3_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.08}"]}
   # The two prior arms' configs until those trials (log_std -1): their benchmark results
   # (seeds 1-3 to 3M) are kept under these names.
   prior_cpg_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
