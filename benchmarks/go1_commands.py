@@ -249,19 +249,19 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"0.20: {verdict(lin <= 0.20)}), yaw error {yaw:.3f} rad/s (0.25: "
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
-    long = LONG_RUN
-    longest = {v: v if at(found[v], long) else f"{v}_logstd_m1" for v in ("prior_cpg", "prior_raw")}
-    if any(at(found.get(v, {}), long) for v in longest.values()):
+    for when, names in (("after the fix", (PRIOR_CPG, PRIOR_RAW)),
+                        ("before the fix", ("prior_cpg_logstd_m1", "prior_raw_logstd_m1"))):
         cells = []
-        for v in longest.values():
-            records = at(found.get(v, {}), long)
+        for v in names:
+            records = at(found.get(v, {}), LONG_RUN)
             if records:
                 lin, yaw, falls = (iqm_ci(np.array([r[k] for r in records]))[0]
                                    for k in (LIN, YAW, "fall_rate"))  # fmt: skip
                 cells.append(f"{v} (n={len(records)}) planar error {lin:.3f} m/s, yaw error "
                              f"{yaw:.3f} rad/s, falls {100 * falls:.1f} %")  # fmt: skip
-        out.append(f"- At {long:,} steps, the best CPG arm and the best twin, before the fix: "
-                   f"{'; '.join(cells)}.")  # fmt: skip
+        if cells:
+            out.append(f"- At {LONG_RUN:,} steps, the best CPG arm and the best twin, {when}: "
+                       f"{'; '.join(cells)}.")  # fmt: skip
     twins = {v: found[v] for v in ("cmd_raw", PRIOR_RAW) if found[v]}
     if twins and cpg:
         cpg_steps = [first_reached(by)[0] for by in cpg.values()]
@@ -384,7 +384,8 @@ def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     rows = [(v, 1_000_000) for v in ARMS]
-    rows += [(v, LONG_RUN) for v in (PRIOR_CPG, PRIOR_RAW, *EARLIER)]
+    after = [v for v in (PRIOR_CPG, PRIOR_RAW) if at(found[v], LONG_RUN)]
+    rows += [(v, LONG_RUN) for v in (after or EARLIER)]
     for v, step in rows:
         name = SHOWN[v]
         records = at(found[v], step)

@@ -79,3 +79,24 @@ def test_the_off_policy_table_shows_each_crossq_checkpoint(tmp_path):
     assert len(rows) == 2  # the CPG arm's two checkpoints; the twin has no runs
     assert rows[1].startswith("| prior + foot-space CPG, CrossQ | 50,000 | 2 | 0.200 [0.200")
     assert rows[1].endswith("| 50 |")  # median wall time of the records (step / 1000)
+
+
+@pytest.mark.slow  # rliable's bootstraps
+def test_the_long_runs_after_the_fix_replace_those_before_it_in_the_summary(tmp_path):
+    for variant, err in (("prior_cpg_logstd_m1", 0.19), ("prior_raw_logstd_m1", 0.09)):
+        write(tmp_path, variant, 1, {1_000_000: err + 0.05, 3_000_000: err})
+    write(tmp_path, "prior_cpg_short", 1, {1_000_000: 0.2})
+    found = go1_commands.runs(tmp_path)
+    summary = go1_commands.summary(found, {})
+    assert "(`prior_cpg_logstd_m1`) | 3M | 1 | 0.190 |" in summary  # none after the fix ran on
+    assert "`prior_cpg_short`) | 3M" not in summary
+    for variant, err in (("prior_cpg_short", 0.15), ("prior_raw_short", 0.08)):
+        write(tmp_path, variant, 1, {1_000_000: err + 0.05, 3_000_000: err})
+    found = go1_commands.runs(tmp_path)
+    summary = go1_commands.summary(found, {})
+    assert "(`prior_cpg_short`) | 3M | 1 | 0.150 |" in summary
+    assert "(`prior_raw_short`) | 3M | 1 | 0.080 |" in summary
+    assert "logstd_m1" not in summary
+    text = go1_commands.targets(found, {})
+    assert "after the fix: prior_cpg_short (n=1) planar error 0.150 m/s" in text
+    assert "before the fix: prior_cpg_logstd_m1 (n=1) planar error 0.190 m/s" in text
