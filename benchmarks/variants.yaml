@@ -224,8 +224,10 @@ go1:
   prior_cpg_r3_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.n_epochs=10]}
   prior_raw_r3_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
   prior_cpg_r3_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.08}"]}
-  # The third round's best CPG trial at 1M (log_std -1), on the benchmark's seeds.
+  # The third round's best trials at 1M on the benchmark's seeds: the CPG arm's (log_std -1)
   prior_cpg_short_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  # and the twin's best trial, at 1M as at 200k (10 epochs)
+  prior_raw_short_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
   # The two prior arms' configs until those trials (log_std -1): their benchmark results
   # (seeds 1-3 to 3M) are kept under these names.
   prior_cpg_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
