@@ -10,8 +10,10 @@ home; ``cmd_steer``, the foot-space CPG with learned step directions; ``prior_ra
 as joint-target residuals around the command prior's trot; ``prior_cpg``, the foot-space CPG
 around the prior. ``prior_raw_short`` and ``prior_cpg_short`` are the two prior arms' configs
 trained after the prior's step directions were made to turn the short way; the targets are
-theirs. ``prior_raw``, ``prior_cpg`` (and their configs before their tuning, log_std -1,
-trained to 3M: ``prior_raw_logstd_m1`` and ``prior_cpg_logstd_m1``) were trained before. Errors
+theirs. ``prior_raw_short_epochs5`` and ``prior_cpg_short_logstd_m2``, the configs before the
+third tuning round, were trained after the fix too, to 3M. ``prior_raw``, ``prior_cpg`` (and
+their configs before their tuning, log_std -1, trained to 3M: ``prior_raw_logstd_m1`` and
+``prior_cpg_logstd_m1``) were trained before. Errors
 and falls are IQMs over seeds of each run's mean over the suite's 29 episodes, with 95 %
 stratified bootstrap intervals; P(X better) is the probability of improvement on the planar
 error (lower is better), rliable's, with its interval. The references: the prior open loop
@@ -55,9 +57,12 @@ ARMS = {
 }
 # The prior arms whose targets the study checks (the configs after the direction fix).
 PRIOR_RAW, PRIOR_CPG = "prior_raw_short", "prior_cpg_short"
-# Trained before the prior's step directions turned the short way: the same two configs, and
-# the prior arms' configs before their tuning (log_std -1), whose runs went on to 3M.
+# The configs before the third tuning round, after the direction fix (to 3M); trained before
+# the prior's step directions turned the short way: the same two configs, and the prior arms'
+# configs before their tuning (log_std -1), whose runs went on to 3M.
 EARLIER = {
+    "prior_raw_short_epochs5": "prior + joint residuals, 5 epochs",
+    "prior_cpg_short_logstd_m2": "prior + foot-space CPG, log_std -2",
     "prior_raw": "prior + joint residuals, before the fix",
     "prior_cpg": "prior + foot-space CPG, before the fix",
     "prior_raw_logstd_m1": "prior + joint residuals, log_std -1, before the fix",
@@ -85,10 +90,16 @@ OFF_POLICY_TEXT = (
 TUNING_TEXT = (
     "Under the protocol of [benchmarks.md](benchmarks.md): the same trials for both prior "
     "arms, seed 100 (not a benchmark seed), each scored on the command suite (planar error "
-    "m/s, yaw-rate error rad/s, falls) at 200k and at 1M; the best at 200k became the arm's "
-    "config. log_std -1 was the config of the day (`prior_*_base`). A second round from the "
-    "tuned configs (log_std -2; `_lr1e3`, `_epochs10`, `_narrow`) ran at 200k only. Every trial "
-    "ran before the prior's step directions turned the short way; none since."
+    "m/s, yaw-rate error rad/s, falls). First round (`prior_*_base`: log_std -1, the config of "
+    "the day; `_logstd_m2`, `_wide`) at 200k and 1M: the best at 200k, log_std -2, became both "
+    "arms' config. Second round from those configs (`_lr1e3`, `_epochs10`, `_narrow`) at 200k "
+    "only. Both rounds ran before the prior's step directions turned the short way and were "
+    "not adopted past the first. Third round (`_r3_`), after the fix, from the configs of the "
+    "day (log_std -2, 5 epochs), at 200k and 1M, scored at 1M, where the CPG arm's targets "
+    "are: log_std -1 became the CPG arm's config (0.167 m/s against 0.210) and 10 epochs the "
+    "twin's (0.107 against 0.131; at 200k too, 0.161 against 0.167). At 200k the CPG arm's "
+    "trials were within 0.02 m/s of each other (0.233 to 0.252), where the rule of the first "
+    "round would have picked 10 epochs (0.233 against 0.237)."
 )
 SEEDS = range(10)
 TARGET = 0.25  # m/s of planar error: "follows its commands"
@@ -250,6 +261,8 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
     for when, names in (("after the fix", (PRIOR_CPG, PRIOR_RAW)),
+                        ("after the fix, their configs before the third tuning round",
+                         ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5")),
                         ("before the fix", ("prior_cpg_logstd_m1", "prior_raw_logstd_m1"))):
         cells = []
         for v in names:
@@ -384,8 +397,12 @@ def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     rows = [(v, 1_000_000) for v in ARMS]
-    after = [v for v in (PRIOR_CPG, PRIOR_RAW) if at(found[v], LONG_RUN)]
-    rows += [(v, LONG_RUN) for v in (after or EARLIER)]
+    # the longest runs of the prior arms: the newest configs that went to LONG_RUN
+    for pair in ((PRIOR_CPG, PRIOR_RAW), ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5"),
+                 ("prior_cpg_logstd_m1", "prior_raw_logstd_m1")):
+        if any(at(found[v], LONG_RUN) for v in pair):
+            rows += [(v, LONG_RUN) for v in pair]
+            break
     for v, step in rows:
         name = SHOWN[v]
         records = at(found[v], step)

@@ -175,8 +175,8 @@ go1:
     arm: cpg
     suite: true
     set: [env_id=cpg_env/Go1Foot-v0, vec_env=batched, "env_kwargs.step_direction={low: -1.5708, high: 1.5708}", env_kwargs.command_schedule=playground]
-  prior_raw: {arm: raw, config: go1_prior_raw, suite: true}
-  prior_cpg: {arm: cpg, config: go1_prior_cpg, suite: true}
+  prior_raw: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5]}
+  prior_cpg: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
   # The two prior arms under CrossQ (configs/go1_prior_<arm>_crossq.yaml), untuned.
   prior_raw_crossq: {arm: raw, config: go1_prior_raw_crossq, suite: true}
   prior_cpg_crossq: {arm: cpg, config: go1_prior_cpg_crossq, suite: true}
@@ -192,54 +192,58 @@ go1:
   # twin's residuals 1 rad per unit instead of 0.5). log_std -2 did best for both and is
   # their config now; the trials state log_std -1 where it ran.
   prior_cpg_base: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
-  prior_raw_base: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  prior_raw_base: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1]}
   prior_cpg_logstd_m2: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
-  prior_raw_logstd_m2: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
+  prior_raw_logstd_m2: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-2]}
   prior_cpg_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, "env_kwargs.command_prior={correction_step: 0.08}"]}
-  prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.joint_residual=1.0]}
+  prior_raw_wide: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1, env_kwargs.joint_residual=1.0]}
   # A second round of the same trials for both prior arms, from their configs (log_std -2):
   # a faster learner (learning rate 1e-3 instead of 3e-4; twice the epochs per rollout),
-  prior_cpg_lr1e3: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.learning_rate=0.001]}
-  prior_raw_lr1e3: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.learning_rate=0.001]}
-  prior_cpg_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.n_epochs=10]}
+  prior_cpg_lr1e3: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2, ppo.learning_rate=0.001]}
+  prior_raw_lr1e3: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.learning_rate=0.001]}
+  prior_cpg_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2, ppo.n_epochs=10]}
   prior_raw_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
   # and half the authority of the action (corrections of +-2 cm; residuals 0.25 rad per unit)
-  prior_cpg_narrow: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.02}"]}
-  prior_raw_narrow: {arm: raw, config: go1_prior_raw, suite: true, set: [env_kwargs.joint_residual=0.25]}
-  # The two prior arms' configs as they are, trained after the prior's step directions were
-  # made to turn the short way (cpg_env.foot_trajectory.prior_inputs): every result of the
-  # prior arms above and below was trained before that fix, under the same configs.
+  prior_cpg_narrow: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2, "env_kwargs.command_prior={correction_step: 0.02}"]}
+  prior_raw_narrow: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, env_kwargs.joint_residual=0.25]}
+  # The two prior arms' configs as they are (after the third tuning round below: the CPG arm's
+  # log_std -1, the twin's 10 epochs), trained after the prior's step directions were made to
+  # turn the short way (cpg_env.foot_trajectory.prior_inputs): every result of the prior arms
+  # above and below, but for the third round, was trained before that fix.
   prior_cpg_short: {arm: cpg, config: go1_prior_cpg, suite: true}
   prior_raw_short: {arm: raw, config: go1_prior_raw, suite: true}
-  # A third round of tuning trials, the first after that fix (seed 100; the CPG arm scored at
-  # 200k and 1M, where its targets are, the twin at 200k): each config as it is, and from it
+  # The same two arms after the fix with the configs before the third round (log_std -2, 5
+  # epochs): seeds 1-3 to 3M.
+  prior_cpg_short_logstd_m2: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
+  prior_raw_short_epochs5: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5]}
+  # A third round of tuning trials, the first after that fix (seed 100; scored at 200k and at
+  # 1M, where the CPG arm's targets are): each config as it was (log_std -2, 5 epochs), and from it
   # the initial noise up again (log_std -1: the fix removed what made noise cost falls), a
   # faster learner (learning rate 1e-3; 10 epochs), twice the CPG arm's corrections (+-8 cm).
-  prior_cpg_r3_base: {arm: cpg, config: go1_prior_cpg, suite: true}
-  prior_raw_r3_base: {arm: raw, config: go1_prior_raw, suite: true}
+  prior_cpg_r3_base: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
+  prior_raw_r3_base: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5]}
   prior_cpg_r3_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
-  prior_raw_r3_logstd_m1: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
-  prior_cpg_r3_lr1e3: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.learning_rate=0.001]}
-  prior_raw_r3_lr1e3: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.learning_rate=0.001]}
-  prior_cpg_r3_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.n_epochs=10]}
+  prior_raw_r3_logstd_m1: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1]}
+  prior_cpg_r3_lr1e3: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2, ppo.learning_rate=0.001]}
+  prior_raw_r3_lr1e3: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.learning_rate=0.001]}
+  prior_cpg_r3_epochs10: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2, ppo.n_epochs=10]}
   prior_raw_r3_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
-  prior_cpg_r3_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: ["env_kwargs.command_prior={correction_step: 0.08}"]}
-  # The third round's best trials at 1M on the benchmark's seeds: the CPG arm's (log_std -1)
-  prior_cpg_short_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
-  # and the twin's best trial, at 1M as at 200k (10 epochs)
-  prior_raw_short_epochs10: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=10]}
-  # The two prior arms' configs until those trials (log_std -1): their benchmark results
+  prior_cpg_r3_wide: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2, "env_kwargs.command_prior={correction_step: 0.08}"]}
+  # The third round's best trials at 1M (the CPG arm's log_std -1, the twin's 10 epochs) ran on
+  # the benchmark's seeds as prior_cpg_short_logstd_m1 and prior_raw_short_epochs10, and are
+  # the configs now: their results are prior_cpg_short's and prior_raw_short's.
+  # The two prior arms' configs until the first round of trials (log_std -1): their benchmark results
   # (seeds 1-3 to 3M) are kept under these names.
   prior_cpg_logstd_m1: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
-  prior_raw_logstd_m1: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
+  prior_raw_logstd_m1: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1]}
   # The gait as part of the command (docs/gaits.md): the foot-space CPG around the prior, its
   # gait (trot, walk or bound) drawn at reset and redrawn every 5 s on average; and the twin
   # around the prior in walk and in bound (with prior_raw's trot, the per-gait joint-target
   # policies that a gait switch can swap between; log_std -1, as the trot twin's run of
   # prior_raw_logstd_m1).
   gaits_cpg: {arm: cpg, config: go1_gaits_cpg, suite: true}
-  prior_raw_walk: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.gait=walk]}
-  prior_raw_bound: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.policy_kwargs.log_std_init=-1, env_kwargs.gait=bound]}
+  prior_raw_walk: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1, env_kwargs.gait=walk]}
+  prior_raw_bound: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1, env_kwargs.gait=bound]}
   # The steering foot-space arm with its phase shifts learned too (gait=None): does a policy
   # change gait with speed by itself (docs/gaits.md)?
   cmd_steer_phases:

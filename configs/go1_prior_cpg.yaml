@@ -4,10 +4,10 @@
 # half step (+-4 cm per component) and frequency (+-1 Hz). Feet without a stance push
 # (ground_penetration 0: the open-loop suite's yaw error 0.40 rad/s against 0.48 with 1 cm).
 # PPO as configs/go1_cpg.yaml and go1_raw.yaml (16 envs x 256 steps, native vector env), with
-# the initial action noise tuned: of three tuning trials of each prior arm (seed 100, scored on
-# the command suite at 200k; benchmarks/results/tuning.jsonl) log_std -2 did best, planar error
-# 0.277 m/s against 0.316 for log_std -1 and 0.356 for corrections of +-8 cm (0.225 against
-# 0.245 at 1M). The results of log_std -1 are variant prior_cpg_logstd_m1.
+# the initial action noise from three rounds of tuning trials (seed 100, scored on the command
+# suite; benchmarks/results/tuning.jsonl, docs/go1.md): log_std -1, the best of five trials at
+# 1M, where the arm's targets are (planar error 0.167 m/s against 0.210 for log_std -2, the
+# config until then, whose results are variant prior_cpg_short_logstd_m2).
 env_id: cpg_env/Go1Foot-v0
 env_kwargs:
   gait: trot
@@ -31,5 +31,5 @@ ppo:
   ent_coef: 0.0
   max_grad_norm: 1.0
   policy_kwargs:
-    log_std_init: -2
+    log_std_init: -1
     net_arch: {pi: [256, 128], vf: [256, 128]}

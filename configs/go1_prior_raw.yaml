@@ -2,11 +2,11 @@
 # observation and prior, whose open-loop trot (the prior's foot targets through the same IK) the
 # action changes by joint-target residuals, 0.5 rad per unit action (Playground's action
 # scale, as the plain twin's), instead of by the CPG's inputs. It separates what the prior
-# gives from what the CPG's action space gives. The same PPO settings, with the initial action
-# noise tuned as the CPG arm's: of three trials (seed 100, the command suite at 200k) log_std
-# -2 did best, planar error 0.178 m/s against 0.294 for log_std -1 and 0.597 for residuals of
-# 1 rad per unit (0.119 against 0.127 at 1M). The results of log_std -1 are variant
-# prior_raw_logstd_m1.
+# gives from what the CPG's action space gives. The same PPO settings, tuned under the same
+# trials as the CPG arm's (seed 100, the command suite; docs/go1.md): log_std -2 (best of three
+# at 200k in the first round) and 10 epochs per rollout (best of four at 200k and at 1M in the
+# third: planar error 0.107 m/s at 1M against 0.131 for 5 epochs, whose results are variant
+# prior_raw_short_epochs5).
 env_id: cpg_env/Go1Foot-v0
 env_kwargs:
   gait: trot
@@ -23,7 +23,7 @@ checkpoint_freq: 200000
 ppo:
   n_steps: 256
   batch_size: 1024
-  n_epochs: 5
+  n_epochs: 10
   learning_rate: 3.0e-4
   gamma: 0.97
   gae_lambda: 0.95

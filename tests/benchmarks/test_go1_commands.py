@@ -57,7 +57,7 @@ def test_first_reached_and_the_targets_verdicts(tmp_path):
     reach = go1_commands.reach_table(found)
     assert "| prior + joint residuals | 1 of 2 | 500,000, not reached | 500, - |" in reach
     tables = go1_commands.tables(found, {})
-    assert "| 1,000,000 (n=0/0/0/2/0/0/0/0) |" in tables  # the four arms, then the earlier ones
+    assert "| 1,000,000 (n=0/0/0/2/0/0/0/0/0/0) |" in tables  # the four arms, then the earlier ones
 
 
 def test_records_of_another_config_are_left_out(tmp_path):
@@ -90,6 +90,10 @@ def test_the_long_runs_after_the_fix_replace_those_before_it_in_the_summary(tmp_
     summary = go1_commands.summary(found, {})
     assert "(`prior_cpg_logstd_m1`) | 3M | 1 | 0.190 |" in summary  # none after the fix ran on
     assert "`prior_cpg_short`) | 3M" not in summary
+    write(tmp_path, "prior_cpg_short_logstd_m2", 1, {1_000_000: 0.22, 3_000_000: 0.17})
+    summary = go1_commands.summary(go1_commands.runs(tmp_path), {})
+    assert "(`prior_cpg_short_logstd_m2`) | 3M | 1 | 0.170 |" in summary  # the newer configs
+    assert "logstd_m1" not in summary
     for variant, err in (("prior_cpg_short", 0.15), ("prior_raw_short", 0.08)):
         write(tmp_path, variant, 1, {1_000_000: err + 0.05, 3_000_000: err})
     found = go1_commands.runs(tmp_path)
