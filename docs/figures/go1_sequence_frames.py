@@ -1,7 +1,8 @@
 """Frames of a trained Go1 playing the README's command sequence (README.md, docs/go1.md): the
 policy of a run directory, five frames 4 s apart from 2 s, from the robot's tracking camera.
 
-    python docs/figures/go1_sequence_frames.py benchmarks/results/runs/go1_prior_cpg_short_logstd_m2__s1 \
+    python docs/figures/go1_sequence_frames.py \
+        benchmarks/results/runs/go1_prior_cpg_short_logstd_m2__s1 \
         [--out docs/go1_sequence_frames.png]
 """
 
