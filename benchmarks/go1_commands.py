@@ -260,10 +260,14 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"0.20: {verdict(lin <= 0.20)}), yaw error {yaw:.3f} rad/s (0.25: "
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
-    for when, names in (("after the fix", (PRIOR_CPG, PRIOR_RAW)),
-                        ("after the fix, their configs before the third tuning round",
-                         ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5")),
-                        ("before the fix", ("prior_cpg_logstd_m1", "prior_raw_logstd_m1"))):
+    for when, names in (
+        ("after the fix", (PRIOR_CPG, PRIOR_RAW)),
+        (
+            "after the fix, their configs before the third tuning round",
+            ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5"),
+        ),
+        ("before the fix", ("prior_cpg_logstd_m1", "prior_raw_logstd_m1")),
+    ):
         cells = []
         for v in names:
             records = at(found.get(v, {}), LONG_RUN)
@@ -398,8 +402,11 @@ def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
     ]
     rows = [(v, 1_000_000) for v in ARMS]
     # the longest runs of the prior arms: the newest configs that went to LONG_RUN
-    for pair in ((PRIOR_CPG, PRIOR_RAW), ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5"),
-                 ("prior_cpg_logstd_m1", "prior_raw_logstd_m1")):
+    for pair in (
+        (PRIOR_CPG, PRIOR_RAW),
+        ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5"),
+        ("prior_cpg_logstd_m1", "prior_raw_logstd_m1"),
+    ):
         if any(at(found[v], LONG_RUN) for v in pair):
             rows += [(v, LONG_RUN) for v in pair]
             break
