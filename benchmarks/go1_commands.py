@@ -104,6 +104,13 @@ TUNING_TEXT = (
 SEEDS = range(10)
 TARGET = 0.25  # m/s of planar error: "follows its commands"
 LONG_RUN = 3_000_000  # the best CPG arm and the best twin trained on to here
+# The prior arms' pairs of configs (CPG arm, twin) trained on to LONG_RUN, newest first.
+LONG_RUNS = (
+    ("after the fix", (PRIOR_CPG, PRIOR_RAW)),
+    ("after the fix, their configs before the third tuning round",
+     ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5")),
+    ("before the fix", ("prior_cpg_logstd_m1", "prior_raw_logstd_m1")),
+)  # fmt: skip
 LIN, YAW = "mean_tracking_error_lin_vel", "mean_tracking_error_ang_vel"
 REFERENCES = {
     "prior open loop": "go1_prior_open_loop_suite.json",
@@ -260,14 +267,7 @@ def targets(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[s
             f"0.20: {verdict(lin <= 0.20)}), yaw error {yaw:.3f} rad/s (0.25: "
             f"{verdict(yaw <= 0.25)}), falls {100 * falls:.1f} % (2 %: {verdict(falls <= 0.02)})."
         )
-    for when, names in (
-        ("after the fix", (PRIOR_CPG, PRIOR_RAW)),
-        (
-            "after the fix, their configs before the third tuning round",
-            ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5"),
-        ),
-        ("before the fix", ("prior_cpg_logstd_m1", "prior_raw_logstd_m1")),
-    ):
+    for when, names in LONG_RUNS:
         cells = []
         for v in names:
             records = at(found.get(v, {}), LONG_RUN)
@@ -393,23 +393,17 @@ def off_policy_table(found: dict[str, dict[int, dict[int, dict[str, Any]]]]) -> 
 
 
 def summary(found: dict[str, dict[int, dict[int, dict[str, Any]]]], refs: dict[str, Any]) -> str:
-    """The README's table: the four arms at 1M, the prior arms at 3M (IQM over seeds; those
-    before the fix where none after it ran that long), and the references."""
+    """The README's table: the four arms at 1M, the prior arms at 3M (IQM over seeds; the
+    newest pair of LONG_RUNS with results there), and the references."""
     lines = [
         "| arm (suite) | steps | seeds | planar error (m/s) | yaw-rate error (rad/s) | "
         "fallen | Sm of the forces |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     rows = [(v, 1_000_000) for v in ARMS]
-    # the longest runs of the prior arms: the newest configs that went to LONG_RUN
-    for pair in (
-        (PRIOR_CPG, PRIOR_RAW),
-        ("prior_cpg_short_logstd_m2", "prior_raw_short_epochs5"),
-        ("prior_cpg_logstd_m1", "prior_raw_logstd_m1"),
-    ):
-        if any(at(found[v], LONG_RUN) for v in pair):
-            rows += [(v, LONG_RUN) for v in pair]
-            break
+    # the prior arms' longest runs: the newest pair of configs that went on to LONG_RUN
+    pair = next((names for _, names in LONG_RUNS if any(at(found[v], LONG_RUN) for v in names)), ())
+    rows += [(v, LONG_RUN) for v in pair]
     for v, step in rows:
         name = SHOWN[v]
         records = at(found[v], step)

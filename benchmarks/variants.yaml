@@ -189,8 +189,8 @@ go1:
   # 1M, the budget of the arm's targets): the config of the day (base, log_std -1) and the
   # same two changes for each, the initial action noise down (log_std -2) and twice the
   # authority of the action (the CPG arm's half-step corrections +-8 cm instead of 4, the
-  # twin's residuals 1 rad per unit instead of 0.5). log_std -2 did best for both and is
-  # their config now; the trials state log_std -1 where it ran.
+  # twin's residuals 1 rad per unit instead of 0.5). log_std -2 did best for both and was
+  # their config until the third round (below); the trials state log_std -1 where it ran.
   prior_cpg_base: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-1]}
   prior_raw_base: {arm: raw, config: go1_prior_raw, suite: true, set: [ppo.n_epochs=5, ppo.policy_kwargs.log_std_init=-1]}
   prior_cpg_logstd_m2: {arm: cpg, config: go1_prior_cpg, suite: true, set: [ppo.policy_kwargs.log_std_init=-2]}
